@@ -1,0 +1,111 @@
+"""The command line, through typer's runner: output, exit codes and bad input."""
+
+from __future__ import annotations
+
+import pytest
+from typer.testing import CliRunner
+
+from tvcfdi.cli import app
+
+runner = CliRunner()
+
+
+def _run(*args):
+    return runner.invoke(app, list(args))
+
+
+def test_help_lists_commands():
+    result = _run("--help")
+    assert result.exit_code == 0
+    assert "model" in result.output and "params" in result.output
+
+
+def test_model_summary_default():
+    result = _run("model")
+    assert result.exit_code == 0, result.output
+    out = result.output
+    for text in ("callisto_class", "beta_dot", "Eigenvalues", "structural (two-mass) mode",
+                 "DC gains", "Physical budgets"):
+        assert text in out
+    assert "-500" in out  # the electrical pole -R_m/L_m
+
+
+def test_model_with_params_file_and_options(tmp_path):
+    from importlib import resources
+
+    text = (resources.files("tvcfdi.tvc") / "data" / "vega_p80_class.toml").read_text()
+    path = tmp_path / "vega.toml"
+    path.write_text(text)
+    result = _run("model", "--params", str(path), "--case", "case5", "--disturbance", "nozzle",
+                  "--back-emf")
+    assert result.exit_code == 0, result.output
+    assert "vega_p80_class" in result.output and "F_e" in result.output
+
+
+def test_params_show_lists_sources():
+    result = _run("params", "show", "vega_p80_class")
+    assert result.exit_code == 0
+    assert "Vanthuyne" in result.output and "nozzle.k_e" in result.output
+
+
+def test_params_validate_ok(tmp_path):
+    from importlib import resources
+
+    path = tmp_path / "ok.toml"
+    path.write_text((resources.files("tvcfdi.tvc") / "data" / "callisto_class.toml").read_text())
+    result = _run("params", "validate", str(path))
+    assert result.exit_code == 0
+    assert "valid parameter set" in result.output
+
+
+def _bad_file(tmp_path, old, new):
+    from importlib import resources
+
+    text = (resources.files("tvcfdi.tvc") / "data" / "callisto_class.toml").read_text()
+    assert old in text
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace(old, new))
+    return path
+
+
+@pytest.mark.parametrize(
+    "old, new, expect",
+    [
+        ("R_m        = { value = 0.5,", "R_m        = { value = -0.5,", "motor.R_m"),
+        ("R_m        = { value = 0.5,", "R_mx       = { value = 0.5,", "motor.R_mx"),
+        ("k_s = { value = 3.0e7,", "k_s = { value = nan,", "compliance.k_s"),
+        ("eta_back   = { value = 0.8,", "eta_back   = { value = 1.8,", "transmission.eta_back"),
+        ("k_e = { value = 1.0e3,", 'k_e = { value = "1000",', "nozzle.k_e"),
+        ("[motor]", "[motor", "malformed TOML"),
+        ("force          = { value = 5.0e3,", "force          = { value = 50.0,",
+         "physical budget failed"),
+    ],
+)
+@pytest.mark.parametrize("command", [("params", "validate"), ("model", "--params")])
+def test_bad_file_gives_one_paragraph_and_exit_2(tmp_path, old, new, expect, command):
+    path = _bad_file(tmp_path, old, new)
+    result = _run(*command, str(path))
+    if expect == "physical budget failed" and command[0] == "model":
+        # budgets are reported by `model` but only `validate` treats them as an error
+        assert result.exit_code == 0 and "FAIL" in result.output
+        return
+    assert result.exit_code == 2, result.output
+    assert expect in result.output and str(path) in result.output
+    assert "Traceback" not in result.output
+    error_text = result.output[result.output.index("error:"):].strip()
+    assert "\n" not in error_text, "one paragraph"
+
+
+def test_missing_file_exit_2(tmp_path):
+    result = _run("params", "validate", str(tmp_path / "absent.toml"))
+    assert result.exit_code == 2 and "no such file" in result.output
+
+
+def test_unknown_case_exit_2():
+    result = _run("model", "--case", "case7")
+    assert result.exit_code == 2 and "case7" in result.output
+
+
+def test_bad_enum_option_is_a_usage_error():
+    result = _run("model", "--disturbance", "wind")
+    assert result.exit_code == 2
