@@ -25,7 +25,7 @@ demo: $(STAMP_RUN)
 	$(BIN)/tvcfdi model
 
 lint: $(STAMP_DEV)
-	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff check .
 
 test: lint
 	$(BIN)/python -m pytest
