@@ -697,3 +697,18 @@ def test_public_api_has_runnable_examples():
         obj = getattr(ev, name)
         if callable(obj):
             assert obj.__doc__ and ">>>" in obj.__doc__, f"{name} has no example"
+
+
+def test_module_is_generic():
+    # The evaluation layer must not depend on the TVC model or on the other fdi modules.
+    import ast
+    from pathlib import Path
+
+    tree = ast.parse(Path(ev.__file__).read_text(encoding="utf-8"))
+    imported = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            imported |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            imported.add(("." * node.level) + (node.module or ""))
+    assert not any(m.startswith(("tvcfdi", ".")) for m in imported), imported
