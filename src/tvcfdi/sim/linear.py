@@ -1,0 +1,185 @@
+"""Linear closed-loop simulation of one TVC axis under the discrete cascade controller.
+
+The plant is the linear synthesis model (Eqs. 16-19, 29), sampled exactly: the voltage and
+the disturbance are held between current-loop ticks, so a zero-order-hold discretisation of the
+plant is exact, not an approximation. Continuous-time residual generators ``Q(s)`` given in
+``filters`` are co-simulated inside the same exact discretisation (their inputs ``[y; v_q]``
+are the plant outputs and the held voltage), so the residuals at the sample instants are those
+of the continuous filters on the continuous signals. That makes decoupling checks exact up to
+round-off, which a separately discretised filter cannot be.
+
+This is the linear reference used to verify filters; the nonlinear high-fidelity plant lives
+elsewhere.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+from scipy.linalg import expm
+
+from tvcfdi.acc.cascade import CascadeController, tune_cascade
+from tvcfdi.tvc.model import synthesis_model
+from tvcfdi.tvc.params import ParameterSet
+
+Signal = Callable[[np.ndarray], np.ndarray] | float
+CONTROL_SENSORS = ("y_a", "omega_m", "i_q")
+
+
+@dataclass(frozen=True)
+class LinearRun:
+    """Sampled histories of a closed-loop run, one row per current-loop tick.
+
+    ``y`` holds the *measured* outputs (faults included), in ``output_names`` order; ``u`` the
+    voltage ``v_q``; ``r`` the co-simulated residuals (or ``None`` without filters).
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    d: np.ndarray
+    f: np.ndarray
+    r: np.ndarray | None
+    output_names: tuple[str, ...]
+    fault_names: tuple[str, ...]
+
+    def output(self, name: str) -> np.ndarray:
+        return self.y[:, self.output_names.index(name)]
+
+
+def _sampled(signal: Signal, t: np.ndarray) -> np.ndarray:
+    if callable(signal):
+        values = np.asarray(signal(t), dtype=float)
+        return np.broadcast_to(values, t.shape).copy()
+    return np.full(t.shape, float(signal))
+
+
+def _zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    n, m = B.shape
+    block = np.zeros((n + m, n + m))
+    block[:n, :n], block[:n, n:] = A, B
+    phi = expm(block * dt)
+    return phi[:n, :n], phi[:n, n:]
+
+
+def simulate_linear(
+    params: ParameterSet,
+    duration: float,
+    *,
+    stroke_ref: Signal = 0.0,
+    disturbance: Signal = 0.0,
+    faults: Mapping[str, Signal] | None = None,
+    outputs: Sequence[str] = ("theta_m", "omega_m", "y_a", "i_q"),
+    disturbance_kind: str = "motor",
+    filters: Sequence[ct.StateSpace] = (),
+    saturate: bool = False,
+) -> LinearRun:
+    """Run the linear plant in closed loop with the cascade controller.
+
+    Parameters
+    ----------
+    params
+        Parameter set: plant and controller tuning (:func:`tvcfdi.acc.cascade.tune_cascade`).
+    duration
+        Simulated time [s]; the step is the current-loop sample time.
+    stroke_ref, disturbance
+        Stroke command [m] and disturbance d (torque, N m; where it enters is
+        ``disturbance_kind``): a constant or a function of the time array.
+    faults
+        Additive sensor faults ``{sensor: signal}`` on the measured outputs (Eq. 19).
+    outputs
+        Measured outputs; must include ``y_a``, ``omega_m`` and ``i_q``, which the controller
+        uses.
+    filters
+        Continuous residual generators with inputs ``[y (outputs order); v_q]``.
+    saturate
+        Keep the controller limits. ``False`` (default) gives an exactly linear loop.
+
+    Examples
+    --------
+    >>> from tvcfdi.tvc import load_params
+    >>> run = simulate_linear(load_params(), 0.05, stroke_ref=1e-3)
+    >>> bool(abs(run.output("y_a")[-1] - 1e-3) < 1e-4)
+    True
+    """
+    faults = dict(faults or {})
+    missing = [s for s in CONTROL_SENSORS if s not in outputs]
+    if missing:
+        raise ValueError(f"outputs {list(outputs)} lack {missing}, which the controller needs")
+    plant = synthesis_model(params, outputs=outputs, faults=list(faults),
+                            disturbance=disturbance_kind)
+    gains = tune_cascade(params)
+    dt = gains.base_dt
+    n_steps = int(round(duration / dt))
+    if n_steps < 1:
+        raise ValueError(f"duration = {duration} s is shorter than one controller tick ({dt} s)")
+    t = np.arange(n_steps) * dt
+
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (plant.A, plant.B, plant.C, plant.D))
+    n_x, n_y, n_w = A.shape[0], C.shape[0], B.shape[1]
+    blocks_A, blocks_B, out_C, out_D = [A], [B], [], []
+    offset = n_x
+    for q in filters:
+        Aq, Bq, Cq, Dq = (np.asarray(m, dtype=float) for m in (q.A, q.B, q.C, q.D))
+        if Bq.shape[1] != n_y + 1:
+            raise ValueError(f"a filter has {Bq.shape[1]} inputs; expected [y; v_q] = {n_y + 1}")
+        Bqy, Bqu = Bq[:, :n_y], Bq[:, n_y:]
+        Dqy, Dqu = Dq[:, :n_y], Dq[:, n_y:]
+        e_u = np.zeros((1, n_w))
+        e_u[0, 0] = 1.0
+        blocks_A.append((Aq, Bqy @ C, offset))
+        blocks_B.append(Bqy @ D + Bqu @ e_u)
+        out_C.append((Cq, Dqy @ C, offset))
+        out_D.append(Dqy @ D + Dqu @ e_u)
+        offset += Aq.shape[0]
+    n_aug = offset
+    A_aug = np.zeros((n_aug, n_aug))
+    A_aug[:n_x, :n_x] = A
+    for Aq, coupling, start in blocks_A[1:]:
+        stop = start + Aq.shape[0]
+        A_aug[start:stop, start:stop] = Aq
+        A_aug[start:stop, :n_x] = coupling
+    B_aug = np.vstack(blocks_B)
+    Ad, Bd = _zoh(A_aug, B_aug, dt)
+    if filters:
+        n_r = sum(c[0].shape[0] for c in out_C)
+        C_r = np.zeros((n_r, n_aug))
+        row = 0
+        for Cq, coupling, start in out_C:
+            rows = slice(row, row + Cq.shape[0])
+            C_r[rows, start:start + Cq.shape[1]] = Cq
+            C_r[rows, :n_x] = coupling
+            row += Cq.shape[0]
+        D_r = np.vstack(out_D)
+
+    ref = _sampled(stroke_ref, t)
+    d = _sampled(disturbance, t)
+    fault_names = tuple(faults)
+    f = np.stack([_sampled(faults[name], t) for name in fault_names], axis=1) if faults \
+        else np.zeros((n_steps, 0))
+    idx = {name: outputs.index(name) for name in CONTROL_SENSORS}
+
+    controller = CascadeController(gains, saturate=saturate)
+    x = np.zeros(n_aug)
+    X = np.empty((n_steps, n_x))
+    Y = np.empty((n_steps, n_y))
+    U = np.empty(n_steps)
+    R = np.empty((n_steps, C_r.shape[0])) if filters else None
+    w = np.zeros(n_w)
+    for k in range(n_steps):
+        w[1] = d[k]
+        w[2:] = f[k]
+        w[0] = 0.0
+        y = C @ x[:n_x] + D @ w  # v_q and d have no feedthrough: y does not depend on w[0]
+        v = controller.tick(ref[k], y[idx["y_a"]], y[idx["omega_m"]], y[idx["i_q"]])
+        w[0] = v
+        X[k], Y[k], U[k] = x[:n_x], y, v
+        if R is not None:
+            R[k] = C_r @ x + D_r @ w
+        x = Ad @ x + Bd @ w
+    return LinearRun(t=t, x=X, y=Y, u=U[:, None], d=d, f=f, r=R, output_names=tuple(outputs),
+                     fault_names=fault_names)
