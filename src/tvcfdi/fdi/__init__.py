@@ -1,0 +1,42 @@
+"""Generic nullspace-based fault detection and isolation (Varga's methods)."""
+
+from .analysis import (
+    fdichkspec,
+    fdigenspec,
+    fdiscond,
+    fdisspec,
+    fditspec,
+    is_fault_detectable,
+    is_strongly_detectable,
+    is_strongly_isolable,
+    is_weakly_isolable,
+)
+from .model import FDIModel, fdimodset
+from .synthesis import (
+    FDIFilter,
+    FDIFilterIF,
+    FDISynthesisError,
+    SynthesisInfo,
+    efdisyn,
+    efdsyn,
+)
+
+__all__ = [
+    "FDIFilter",
+    "FDIFilterIF",
+    "FDIModel",
+    "FDISynthesisError",
+    "SynthesisInfo",
+    "efdisyn",
+    "efdsyn",
+    "fdichkspec",
+    "fdigenspec",
+    "fdimodset",
+    "fdiscond",
+    "fdisspec",
+    "fditspec",
+    "is_fault_detectable",
+    "is_strongly_detectable",
+    "is_strongly_isolable",
+    "is_weakly_isolable",
+]

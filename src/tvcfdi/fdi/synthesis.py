@@ -1,0 +1,739 @@
+"""Exact fault detection (and isolation) synthesis with the nullspace method.
+
+Implements ``efdsyn`` (one filter, complete detection) and ``efdisyn`` (a bank
+of filters, one per row of a structure matrix) following Varga's nullspace
+method (see ``docs/fdi.md``):
+
+1. the filter ``Q = [Q_y, Q_u]`` must be a left annihilator of
+   ``G_e = [[Gu, Gd, Gf_dec], [I, 0, 0]]`` (``Gf_dec`` the faults to decouple);
+2. a least-order combination of nullspace vectors that is sensitive to the
+   faults to detect is selected (degrees tried in increasing order of the left
+   minimal indices);
+3. the poles of the filter are assigned (``poles``/``sdeg``), which for the
+   least-order vector is done exactly with a pole-constrained nullspace
+   equation (equivalent to a minimum dynamic cover followed by a left coprime
+   factorisation), and with an output-injection left coprime factorisation
+   for the full basis (``minimal=False``).
+
+Every returned filter is verified: decoupling of ``u``, ``d`` and the
+decoupled faults is checked at several frequencies and the structure matrix is
+recomputed; a violation raises :class:`FDISynthesisError`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import control as ct
+import numpy as np
+
+from tvcfdi.lti.nullspace import pole_nullspace
+from tvcfdi.lti.pencil import glnull, pencil_rank
+from tvcfdi.lti.ss import balance, eval_ss, freq_point, glcf, hinfnorm, minreal
+from tvcfdi.lti.tolerance import TolerancePolicy
+
+from .model import FDIModel
+
+
+class FDISynthesisError(ValueError):
+    """Raised when an FDI synthesis problem is infeasible (or a check fails)."""
+
+
+@dataclass
+class FDIFilter:
+    """Residual generator ``r = Q(s) [y; u]``.
+
+    Attributes
+    ----------
+    sys : control.StateSpace
+        Filter with inputs ``[y; u]`` (plant output names, then control names).
+    outputs_y, inputs_u : list of str
+        Names of the measured outputs and control inputs used.
+    """
+
+    sys: ct.StateSpace
+    outputs_y: list[str] = field(default_factory=list)
+    inputs_u: list[str] = field(default_factory=list)
+
+    @property
+    def order(self) -> int:
+        """Number of states of the (minimal) filter."""
+        return int(self.sys.nstates)
+
+
+@dataclass
+class FDIFilterIF:
+    """Internal form ``r = R(s) [f; w; aux]`` of a residual generator.
+
+    ``faults``, ``noise`` and ``aux`` index the inputs of ``sys``.
+    """
+
+    sys: ct.StateSpace
+    faults: list[int] = field(default_factory=list)
+    noise: list[int] = field(default_factory=list)
+    aux: list[int] = field(default_factory=list)
+
+    @property
+    def fault_names(self) -> list[str]:
+        """Names of the fault inputs of the internal form."""
+        return [self.sys.input_labels[i] for i in self.faults]
+
+
+@dataclass
+class SynthesisInfo:
+    """Diagnostics of one synthesised filter.
+
+    Attributes
+    ----------
+    degs : list of int
+        Left minimal indices of the nullspace basis used (``G_e`` with the
+        decoupled faults appended to the disturbances).
+    tcond : float
+        Condition number of the non-orthogonal transformations employed (the
+        combination matrix ``h``; balancing is by exact powers of two and is
+        not counted).
+    S : ndarray of bool
+        Structure matrix of the result (strong at ``fd_freq`` if given).
+    hdesign : ndarray
+        Combination matrix applied to the solution space of the selected degree.
+    order : int
+        Order of the returned (minimal) filter.
+    poles : ndarray
+        Filter poles.
+    """
+
+    degs: list[int]
+    tcond: float
+    S: np.ndarray
+    hdesign: np.ndarray
+    order: int
+    poles: np.ndarray
+
+
+# --------------------------------------------------------------------------------------
+# helpers
+
+
+def _is_discrete(dt) -> bool:
+    return not (dt is None or dt == 0 or dt is False)
+
+
+def _default_sdeg(dt) -> float:
+    return 0.95 if _is_discrete(dt) else -0.05
+
+
+def _pole_list(eta: int, poles, sdeg, dt) -> list[complex]:
+    if eta == 0:
+        return []
+    fill = _default_sdeg(dt) if sdeg is None else float(sdeg)
+    if poles is None:
+        return [fill] * eta
+    pl = [complex(p) for p in np.atleast_1d(poles)]
+    out = pl[:eta]
+    if out and abs(out[-1].imag) > 0 and len(out) == eta:
+        # keep conjugate pairs intact: count unmatched complex values
+        unmatched = [p for p in out if p.imag > 0 and np.conj(p) not in out]
+        if unmatched:
+            out = out[:-1]
+    if len(out) < eta:
+        if sdeg is None:
+            reals = [p.real for p in pl if p.imag == 0]
+            fill = reals[-1] if reals else fill
+        out = out + [fill] * (eta - len(out))
+    return out
+
+
+def _check_poles(pl, smarg, dt):
+    if smarg is None:
+        return
+    for p in pl:
+        bad = abs(p) >= smarg if _is_discrete(dt) else p.real >= smarg
+        if bad:
+            raise FDISynthesisError(
+                f"requested filter pole {p} violates the stability margin {smarg}"
+            )
+
+
+def _freqs(fd_freq) -> list[float]:
+    if fd_freq is None:
+        return []
+    return [float(w) for w in np.atleast_1d(fd_freq)]
+
+
+@dataclass
+class _Prep:
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    n: int
+    p: int
+    iu: list[int]
+    idd: list[int]
+    ifa: list[int]
+    iw: list[int]
+    iaux: list[int]
+    dt: object
+    names_in: list[str]
+    names_out: list[str]
+
+
+def _prepare(model: FDIModel) -> _Prep:
+    if not isinstance(model, FDIModel):
+        raise TypeError("expected an FDIModel (use fdimodset)")
+    A, B, C, D = model.matrices()
+    n = A.shape[0]
+    if n > 0:
+        A, B, C, _ = balance(A, B, C)
+    return _Prep(
+        A=A, B=B, C=C, D=D, n=n, p=C.shape[0],
+        iu=list(model.controls), idd=list(model.disturbances), ifa=list(model.faults),
+        iw=list(model.noise), iaux=list(model.aux), dt=model.sys.dt,
+        names_in=list(model.sys.input_labels), names_out=list(model.sys.output_labels),
+    )
+
+
+def _unit_cols(X: np.ndarray) -> np.ndarray:
+    nrm = np.linalg.norm(X, axis=0)
+    nrm[nrm == 0] = 1.0
+    return X / nrm
+
+
+def _pencils(pr: _Prep, dec: list[int], nullspace: bool):
+    """Return (M0, N0, T_q, T_in) for the decoupling pencil.
+
+    The row vector ``w`` of the pencil gives ``Q = w T_q`` (columns ``[y; u]``)
+    and the internal form ``R = w T_in`` applied as ``w [B_x; D_x; ...]``.
+    """
+    n, p = pr.n, pr.p
+    mu = len(pr.iu)
+    Bdec = np.hstack([pr.B[:, dec], np.zeros((n, 0))])
+    Ddec = np.hstack([pr.D[:, dec], np.zeros((p, 0))])
+    Bu, Du = pr.B[:, pr.iu], pr.D[:, pr.iu]
+    if nullspace:
+        # system pencil of G_e = [[Gu, Gdec], [I, 0]] (rows: x, y, u)
+        cols = _unit_cols(np.vstack([np.hstack([Bu, Bdec]), np.hstack([Du, Ddec]),
+                                     np.hstack([np.eye(mu), np.zeros((mu, len(dec)))])]))
+        M0 = np.block([[pr.A, cols[:n]], [pr.C, cols[n : n + p]],
+                       [np.zeros((mu, n)), cols[n + p :]]])
+        N0 = np.zeros_like(M0)
+        N0[:n, :n] = np.eye(n)
+        Tq = np.vstack([np.zeros((n, p + mu)), np.eye(p + mu)])
+
+        def tin(Bx, Dx):
+            return np.vstack([Bx, Dx, np.zeros((mu, Bx.shape[1]))])
+    else:
+        # pencil of Gd only; Q_u = -(X Bu + Q_y Du)  (observer-based start [I, -Gu])
+        cols = _unit_cols(np.vstack([Bdec, Ddec]))
+        M0 = np.block([[pr.A, cols[:n]], [pr.C, cols[n:]]])
+        N0 = np.zeros_like(M0)
+        N0[:n, :n] = np.eye(n)
+        Tq = np.block([[np.zeros((n, p)), -Bu], [np.eye(p), -Du]])
+
+        def tin(Bx, Dx):
+            return np.vstack([Bx, Dx])
+    return M0, N0, Tq, tin
+
+
+def _basis_degrees(M0, N0, n_state: int, tol) -> list[int]:
+    """Left minimal indices of the pencil ``M0 - s N0`` via the staircase (glnull)."""
+    k = M0.shape[0] - n_state
+    A = M0[:n_state, :n_state]
+    B = M0[:n_state, n_state:]
+    C = M0[n_state:, :n_state]
+    D = M0[n_state:, n_state:]
+    del k
+    return glnull(A, B, C, D, tol=tol).degrees
+
+
+def _phi(L, c, lam) -> np.ndarray:
+    eta = L.shape[0]
+    if eta == 0:
+        return np.ones(1, dtype=complex)
+    return np.concatenate([(c @ np.linalg.inv(lam * np.eye(eta) - L)).ravel(), [1.0]])
+
+
+def _entry_hinf(L, c, v) -> float:
+    eta = L.shape[0]
+    if eta == 0:
+        return float(abs(v[0]))
+    sys = ct.ss(L, v[:eta].reshape(eta, 1), c, [[v[eta]]])
+    return hinfnorm(sys)
+
+
+# --------------------------------------------------------------------------------------
+# single-filter core
+
+
+def _design(
+    pr: _Prep,
+    dec_f: list[int],
+    det_f: list[int],
+    *,
+    sdeg,
+    smarg,
+    poles,
+    rdim,
+    nullspace,
+    minimal,
+    fd_freq,
+    fd_tol,
+    fd_gain_tol,
+    tol: TolerancePolicy,
+):
+    n = pr.n
+    dec = pr.idd + [pr.ifa[j] for j in dec_f]
+    M0, N0, Tq, tin = _pencils(pr, dec, nullspace)
+    degs = _basis_degrees(M0, N0, n, tol)
+    fnames = [pr.names_in[pr.ifa[j]] for j in range(len(pr.ifa))]
+    if not degs:
+        dn = ", ".join(fnames[j] for j in dec_f)
+        raise FDISynthesisError(
+            "no residual generator exists: the left nullspace of [Gu Gd"
+            + (f" Gf({dn})" if dn else "")
+            + "; I 0] is empty (rank [Gd"
+            + (f" Gf({dn})" if dn else "")
+            + "] equals the number of outputs)"
+        )
+    freqs = _freqs(fd_freq)
+    lams = [freq_point(w, pr.dt) for w in freqs]
+    Bf = pr.B[:, pr.ifa]
+    Df = pr.D[:, pr.ifa]
+    Fcols = tin(Bf, Df)  # (rows of w) x mf
+    Fn = _unit_cols(Fcols)
+    if minimal:
+        rdim_ = 1 if rdim is None else int(rdim)
+        if rdim_ > len(degs):
+            raise FDISynthesisError(
+                f"rdim={rdim_} exceeds the nullspace dimension {len(degs)}"
+            )
+        cand = sorted(set(degs))
+        cand = [e for e in cand if sum(d <= e for d in degs) >= rdim_]
+        result = None
+        for eta in cand:
+            pl = _pole_list(eta, poles, sdeg, pr.dt)
+            _check_poles(pl, smarg, pr.dt)
+            sol = pole_nullspace(M0, N0, pl, tol)
+            res = _select(sol, Fn, det_f, lams, rdim_, fd_tol, fd_gain_tol)
+            if res is not None:
+                result = (eta, sol, res)
+                break
+        if result is None:
+            _explain_infeasible(pr, dec, det_f, freqs, lams, fnames, tol, M0, N0, degs, poles,
+                                sdeg, smarg, Fn, fd_tol, fd_gain_tol)
+        eta, sol, h = result
+        L, c = sol.L, sol.c
+        W = np.einsum("kq,qer->ker", h, sol.betas)  # rdim x eta x r
+        Dw = h @ sol.deltas  # rdim x r
+        AQ = np.kron(np.eye(rdim_), L)
+        CQ = np.kron(np.eye(rdim_), c)
+        Bw = W.reshape(rdim_ * eta, W.shape[2])
+        tcond = float(np.linalg.cond(h)) if h.size else 1.0
+    else:
+        ln = glnull(M0[:n, :n], M0[:n, n:], M0[n:, :n], M0[n:, n:], tol=tol)
+        Aq, Bq, Cq, Dq = ln.standard()
+        if Aq.shape[0]:
+            pl = None if poles is None else _pole_list(Aq.shape[0], poles, sdeg, pr.dt)
+            sm = smarg if smarg is not None else (_default_sdeg(pr.dt) if poles is None else None)
+            if pl is None and sdeg is not None:
+                pl = [float(sdeg)] * Aq.shape[0]
+                sm = smarg
+            (Aq, Bq, Cq, Dq), _, _ = glcf(Aq, Bq, Cq, Dq, poles=pl, smarg=sm, dt=pr.dt)
+        nv = ln.nvec
+        rdim_ = nv if rdim is None else int(rdim)
+        if rdim_ > nv:
+            raise FDISynthesisError(f"rdim={rdim_} exceeds the nullspace dimension {nv}")
+        h = _select_full(Aq, Bq, Cq, Dq, Fn, det_f, lams, rdim_, fd_tol, pr.dt)
+        if h is None:
+            _explain_infeasible(pr, dec, det_f, freqs, lams, fnames, tol, M0, N0, degs, poles,
+                                sdeg, smarg, Fn, fd_tol, fd_gain_tol)
+        AQ, Bw, CQ, Dw = Aq, Bq, h @ Cq, h @ Dq
+        tcond = float(np.linalg.cond(h))
+    # assemble Q and R (internal form over [f w aux])
+    cols_in = pr.ifa + pr.iw + pr.iaux
+    Xin = tin(pr.B[:, cols_in], pr.D[:, cols_in])
+    BQ, DQ = Bw @ Tq, Dw @ Tq
+    BR, DR = Bw @ Xin, Dw @ Xin
+    # normalisation: largest fault-channel peak gain of each row = 1
+    mf = len(pr.ifa)
+    for k in range(CQ.shape[0]):
+        g = 0.0
+        for j in det_f:
+            g = max(g, _hinf_entry(AQ, BR[:, j], CQ[k], DR[k, j], pr.dt))
+        if g > 0 and np.isfinite(g):
+            CQ[k] /= g
+            DQ[k] /= g
+            DR[k] /= g
+    del mf
+    Aq_m, Bq_m, Cq_m, Dq_m = minreal(AQ, BQ, CQ, DQ)
+    Ar_m, Br_m, Cr_m, Dr_m = minreal(AQ, BR, CQ, DR)
+    return (Aq_m, Bq_m, Cq_m, Dq_m), (Ar_m, Br_m, Cr_m, Dr_m), degs, h, tcond
+
+
+def _hinf_entry(A, b, c, d, dt) -> float:
+    n = A.shape[0]
+    if n == 0:
+        return float(abs(d))
+    return hinfnorm(ct.ss(A, b.reshape(n, 1), c.reshape(1, n), [[d]], dt))
+
+
+def _select(sol, Fn, det_f, lams, rdim, fd_tol, fd_gain_tol):
+    """Choose ``h`` (rdim x q) on the solution space; None if impossible."""
+    q = sol.dim
+    if q < rdim:
+        return None
+    L, c = sol.L, sol.c
+    eta = L.shape[0]
+    # r_ij = [beta_i F_j; delta_i F_j] in R^{eta+1}
+    Rv = np.concatenate([sol.betas @ Fn, sol.deltas[:, None, :] @ Fn], axis=1)  # q x (eta+1) x mf
+    phis = [_phi(L, c, lam) for lam in lams]
+    # feasibility of each detected fault over the whole space
+    for j in det_f:
+        G = Rv[:, :, j]
+        if np.linalg.norm(G) <= fd_tol:
+            return None
+        for ph in phis:
+            if np.linalg.norm(G @ ph) <= fd_gain_tol * np.linalg.norm(G) * np.linalg.norm(ph):
+                return None
+    rng = np.random.default_rng(20170101)
+    best, best_score = None, -1.0
+    trials = [np.eye(q)[:rdim]] if q == rdim else []
+    trials += [rng.standard_normal((rdim, q)) for _ in range(12)]
+    for h in trials:
+        h = np.linalg.qr(h.T)[0].T if rdim > 1 else h / np.linalg.norm(h)
+        score = np.inf
+        ok = True
+        for j in det_f:
+            vj = np.einsum("kq,qe->ke", h, Rv[:, :, j])  # rdim x (eta+1)
+            coef = np.linalg.norm(np.concatenate([h @ sol.betas.reshape(q, -1), h @ sol.deltas],
+                                                 axis=1))
+            wj = np.linalg.norm(vj)
+            if wj <= fd_tol * coef:
+                ok = False
+                break
+            score = min(score, wj / coef)
+            for ph in phis:
+                val = np.linalg.norm(vj @ ph)
+                peak = max(_entry_hinf(L, c, vj[k]) for k in range(rdim))
+                if val < fd_gain_tol * peak:
+                    ok = False
+                    break
+                score = min(score, val / max(peak, 1e-300))
+            if not ok:
+                break
+        if rdim > 1 and ok:
+            # rational rank of the rdim rows: rank at a few points (not used to fit anything)
+            r = 0
+            for lam in (0.37 + 1.0j, -0.11 + 2.9j, 1.7 + 0.3j):
+                ph = _phi(L, c, lam)
+                Wl = np.einsum("kq,qer,e->kr", h, np.concatenate(
+                    [sol.betas, sol.deltas[:, None, :]], axis=1), ph)
+                r = max(r, np.linalg.matrix_rank(Wl))
+            ok = r >= rdim
+        if ok and score > best_score:
+            best, best_score = h, score
+    del eta
+    return best
+
+
+def _select_full(Aq, Bq, Cq, Dq, Fn, det_f, lams, rdim, fd_tol, dt):
+    """Combination ``h`` of the full (stabilised) basis rows."""
+    nv = Cq.shape[0]
+    RB, RD = Bq @ Fn, Dq @ Fn
+    rng = np.random.default_rng(20170101)
+    trials = [np.eye(nv)[:rdim]] if rdim == nv else []
+    trials += [rng.standard_normal((rdim, nv)) for _ in range(12)]
+    for h in trials:
+        ok = True
+        for j in det_f:
+            from tvcfdi.lti.ss import controllable_basis
+
+            n = Aq.shape[0]
+            thr = 1e3 * np.finfo(float).eps * max(1.0, np.linalg.norm(np.hstack([Aq, Bq]), 2))
+            K = controllable_basis(Aq, RB[:, j:j + 1], thr) if n else np.zeros((0, 0))
+            size = np.linalg.norm(np.concatenate([(h @ Cq @ K).ravel(), (h @ RD[:, j])]))
+            if size <= fd_tol * np.linalg.norm(np.hstack([h @ Cq, h @ Dq])):
+                ok = False
+                break
+            for lam in lams:
+                val = np.linalg.norm(h @ eval_ss(Aq, RB[:, j:j + 1], Cq, RD[:, j:j + 1], lam))
+                if val <= fd_tol * np.linalg.norm(h):
+                    ok = False
+                    break
+            if not ok:
+                break
+        if ok:
+            return h
+    return None
+
+
+def _explain_infeasible(pr, dec, det_f, freqs, lams, fnames, tol, M0, N0, degs, poles, sdeg,
+                        smarg, Fn, fd_tol, fd_gain_tol):
+    """Raise an FDISynthesisError that names the failing fault/frequency."""
+    eta = max(degs)
+    pl = _pole_list(eta, poles, sdeg, pr.dt)
+    sol = pole_nullspace(M0, N0, pl, tol)
+    Rv = np.concatenate([sol.betas @ Fn, sol.deltas[:, None, :] @ Fn], axis=1)
+    A, C = pr.A, pr.C
+    Bd, Dd = pr.B[:, dec], pr.D[:, dec]
+    for j in det_f:
+        G = Rv[:, :, j]
+        fj = pr.ifa[j]
+        Bfj = np.hstack([Bd, pr.B[:, [fj]]])
+        Dfj = np.hstack([Dd, pr.D[:, [fj]]])
+        if np.linalg.norm(G) <= fd_tol:
+            raise FDISynthesisError(
+                f"fault '{fnames[j]}' is not detectable: rank[Gd Gf_j] = rank Gd "
+                "(Gd including the faults to decouple)"
+            )
+        for w, lam in zip(freqs, lams, strict=True):
+            ph = _phi(sol.L, sol.c, lam)
+            if np.linalg.norm(G @ ph) <= fd_gain_tol * np.linalg.norm(G) * np.linalg.norm(ph):
+                r1 = pencil_rank(A, Bfj, C, Dfj, lam, tol=tol) - pr.n
+                r0 = pencil_rank(A, Bd, C, Dd, lam, tol=tol) - pr.n
+                raise FDISynthesisError(
+                    f"fault '{fnames[j]}' is not strongly detectable at frequency {w:g}: "
+                    f"rank[Gd Gf_j]({w:g}) = rank Gd({w:g})"
+                    + ("" if r1 == r0 else f" (pencil ranks {r1} vs {r0})")
+                )
+    raise FDISynthesisError(
+        "no filter combination satisfies the detection requirements "
+        f"for faults {[fnames[j] for j in det_f]} (rdim too large for the nullspace?)"
+    )
+
+
+def _check_decoupling(model: FDIModel, Qm, dec_cols: list[int], tol_rel=1e-7):
+    """Verify ``Q(lam) [G_x; I_u or 0](lam) = 0`` for x in [u, d, f_dec] at test points."""
+    A, B, C, D = model.matrices()
+    AQ, BQ, CQ, DQ = Qm
+    n = A.shape[0]
+    mu = len(model.controls)
+    ev = np.abs(np.linalg.eigvals(A)) if n else np.array([1.0])
+    ev = ev[ev > 0]
+    wc = float(np.exp(np.mean(np.log(ev)))) if ev.size else 1.0
+    cols = list(model.controls) + dec_cols
+    if not cols:
+        return 0.0
+    worst = 0.0
+    for k in (-1, 0, 1):
+        lam = (0.37 + 1.0j) * wc * 10.0**k
+        if _is_discrete(model.sys.dt):
+            lam = 0.5 * np.exp(1j * (0.3 + k * 0.9))
+        G = eval_ss(A, B[:, cols], C, D[:, cols], lam)
+        Ge = np.vstack([G, np.hstack([np.eye(mu), np.zeros((mu, len(dec_cols)))])])
+        Q = eval_ss(AQ, BQ, CQ, DQ, lam)
+        err = np.linalg.norm(Q @ Ge) / max(np.linalg.norm(Q) * np.linalg.norm(Ge), 1e-300)
+        worst = max(worst, err)
+    if worst > tol_rel:
+        raise FDISynthesisError(
+            f"internal check failed: decoupling residual {worst:.2e} exceeds {tol_rel:.0e}"
+        )
+    return worst
+
+
+def _make_objects(model: FDIModel, Qm, Rm, k: int):
+    pr_out = list(model.sys.output_labels)
+    un = [model.sys.input_labels[i] for i in model.controls]
+    dt = model.sys.dt
+    nr = Qm[2].shape[0]
+    rn = [f"r{k}" if nr == 1 else f"r{k}_{i + 1}" for i in range(nr)]
+    Qs = ct.ss(*Qm, dt, inputs=pr_out + un, outputs=rn)
+    cols = model.faults + model.noise + model.aux
+    inn = [model.sys.input_labels[i] for i in cols]
+    Rs = ct.ss(*Rm, dt, inputs=inn, outputs=rn)
+    mf, mw = len(model.faults), len(model.noise)
+    R = FDIFilterIF(
+        sys=Rs,
+        faults=list(range(mf)),
+        noise=list(range(mf, mf + mw)),
+        aux=list(range(mf + mw, len(cols))),
+    )
+    return FDIFilter(sys=Qs, outputs_y=pr_out, inputs_u=un), R
+
+
+def _run(model, dec_f, det_f, k, opts):
+    from .analysis import fdisspec, fditspec
+
+    tol = TolerancePolicy(atol=opts["atol"], rtol=opts["rtol"], fd_tol=opts["fd_tol"])
+    pr = _prepare(model)
+    Qm, Rm, degs, h, tcond = _design(
+        pr, dec_f, det_f, sdeg=opts["sdeg"], smarg=opts["smarg"], poles=opts["poles"],
+        rdim=opts["rdim"], nullspace=opts["nullspace"], minimal=opts["minimal"],
+        fd_freq=opts["fd_freq"], fd_tol=opts["fd_tol"], fd_gain_tol=opts["fd_gain_tol"], tol=tol,
+    )
+    _check_decoupling(model, Qm, [model.faults[j] for j in dec_f])
+    Q, R = _make_objects(model, Qm, Rm, k)
+    if opts["fd_freq"] is None:
+        S = fditspec(R, fd_tol=opts["fd_tol"])
+    else:
+        S = np.ones((R.sys.noutputs, len(R.faults)), dtype=bool)
+        for w in _freqs(opts["fd_freq"]):
+            S &= fdisspec(R, freq=w, fd_tol=opts["fd_tol"], fd_gain_tol=opts["fd_gain_tol"])
+    Sw = fditspec(R, fd_tol=opts["fd_tol"])
+    names = R.fault_names
+    for j in range(len(names)):
+        if j in det_f and not S[:, j].any():
+            raise FDISynthesisError(
+                f"internal check failed: fault '{names[j]}' not detected by the computed filter"
+            )
+        if j in dec_f and Sw[:, j].any():
+            raise FDISynthesisError(
+                f"internal check failed: fault '{names[j]}' not decoupled by the computed filter"
+            )
+    poles_ = np.linalg.eigvals(Qm[0]) if Qm[0].size else np.zeros(0)
+    info = SynthesisInfo(degs=degs, tcond=tcond, S=S, hdesign=h, order=int(Qm[0].shape[0]),
+                         poles=poles_)
+    return Q, R, info
+
+
+def _opts(sdeg, smarg, poles, rdim, nullspace, simple, minimal, fd_freq, fd_tol, fd_gain_tol,
+          atol, rtol):
+    return dict(sdeg=sdeg, smarg=smarg, poles=poles, rdim=rdim, nullspace=nullspace,
+                simple=simple, minimal=minimal, fd_freq=fd_freq, fd_tol=fd_tol,
+                fd_gain_tol=fd_gain_tol, atol=atol, rtol=rtol)
+
+
+def efdsyn(
+    sysf: FDIModel,
+    *,
+    sdeg=None,
+    smarg=None,
+    poles=None,
+    rdim=None,
+    nullspace=True,
+    simple=False,
+    minimal=True,
+    fd_freq=None,
+    fd_tol=1e-4,
+    fd_gain_tol=1e-2,
+    atol=0.0,
+    rtol=None,
+):
+    """Exact fault detection filter (complete detection of all faults).
+
+    Parameters
+    ----------
+    sysf : FDIModel
+        Synthesis model (see :func:`fdimodset`).
+    sdeg : float, optional
+        Stability degree: filter poles not given in ``poles`` are placed at
+        ``sdeg`` (default ``-0.05``, discrete ``0.95``).
+    smarg : float, optional
+        Stability margin; requested poles must satisfy ``Re(p) < smarg``
+        (discrete ``|p| < smarg``). With ``minimal=False`` only basis poles
+        outside this margin are moved.
+    poles : sequence, optional
+        Desired filter poles (complex ones with their conjugates). If fewer
+        than the filter order, the rest go to ``sdeg`` (or the last real pole).
+    rdim : int, optional
+        Number of residual outputs (default 1 if ``minimal`` else the
+        nullspace dimension).
+    nullspace : bool
+        ``True``: nullspace of ``[[Gu, Gd], [I, 0]]`` from its system pencil;
+        ``False``: nullspace of ``Gd`` applied to the observer-based start
+        ``[I, -Gu]``. Both give the same filter class.
+    simple : bool
+        Accepted for API compatibility; least-order filters are always single
+        combinations (no separate simple-basis output).
+    minimal : bool
+        Least-order synthesis (default); ``False`` returns combinations of the
+        full proper basis, stabilised by a left coprime factorisation.
+    fd_freq : float or sequence, optional
+        Frequencies (rad/s, or rad/sample) where strong detection is required.
+    fd_tol, fd_gain_tol : float
+        Weak-detection threshold and relative strong-detection gain threshold.
+    atol, rtol : float
+        Rank tolerances (see :mod:`tvcfdi.lti.tolerance`).
+
+    Returns
+    -------
+    Q : FDIFilter
+        Filter with inputs ``[y; u]``.
+    R : FDIFilterIF
+        Internal form with inputs ``[f w aux]``.
+    info : SynthesisInfo
+        ``degs``, ``tcond``, ``S``, ``hdesign``, ``order``, ``poles``.
+
+    Raises
+    ------
+    FDISynthesisError
+        If the problem is infeasible or a verification fails.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from tvcfdi.fdi import fdimodset
+    >>> s = ct.tf("s")
+    >>> G = ct.ss(ct.tf([[[1, 1]], [[1, 2]]], [[[1, -2]], [[1, -3]]]))
+    >>> m = fdimodset(G, controls=[0], faults=[0], faults_sen=[1])
+    >>> Q, R, info = efdsyn(m, sdeg=-3)
+    >>> info.order, info.S.astype(int).tolist()
+    (1, [[1, 1]])
+    """
+    opts = _opts(sdeg, smarg, poles, rdim, nullspace, simple, minimal, fd_freq, fd_tol,
+                 fd_gain_tol, atol, rtol)
+    mf = len(sysf.faults)
+    if mf == 0:
+        raise FDISynthesisError("the model has no fault inputs")
+    return _run(sysf, [], list(range(mf)), 1, opts)
+
+
+def efdisyn(
+    sysf: FDIModel,
+    SFDI,
+    *,
+    sdeg=None,
+    smarg=None,
+    poles=None,
+    rdim=None,
+    nullspace=True,
+    simple=False,
+    minimal=True,
+    fd_freq=None,
+    fd_tol=1e-4,
+    fd_gain_tol=1e-2,
+    atol=0.0,
+    rtol=None,
+):
+    """Bank of exact fault detection and isolation filters, one per row of ``SFDI``.
+
+    Row ``i`` of ``SFDI`` (0/1, one column per fault) requests a filter
+    sensitive to the faults marked 1 and decoupled from the faults marked 0.
+    Options as in :func:`efdsyn`.
+
+    Returns
+    -------
+    Qs, Rs, infos : list
+        One :class:`FDIFilter`, :class:`FDIFilterIF` and
+        :class:`SynthesisInfo` per row.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from tvcfdi.fdi import fdimodset
+    >>> G = ct.ss([[-1.0]], [[1.0, 1.0]], [[1.0], [1.0], [1.0]], [[0.0, 0.0]] * 3)
+    >>> m = fdimodset(G, controls=[0], disturbances=[1], faults_sen=[0, 1, 2])
+    >>> Qs, Rs, infos = efdisyn(m, [[0, 1, 1], [1, 0, 1], [1, 1, 0]])
+    >>> [i.order for i in infos]
+    [0, 0, 0]
+    """
+    opts = _opts(sdeg, smarg, poles, rdim, nullspace, simple, minimal, fd_freq, fd_tol,
+                 fd_gain_tol, atol, rtol)
+    S = np.atleast_2d(np.asarray(SFDI)).astype(int)
+    mf = len(sysf.faults)
+    if S.shape[1] != mf:
+        raise ValueError(f"SFDI must have {mf} columns (one per fault), got {S.shape[1]}")
+    Qs, Rs, infos = [], [], []
+    for i, row in enumerate(S):
+        det = [j for j in range(mf) if row[j] != 0]
+        dec = [j for j in range(mf) if row[j] == 0]
+        if not det:
+            raise FDISynthesisError(f"row {i} of SFDI requests no fault to detect")
+        try:
+            Q, R, info = _run(sysf, dec, det, i + 1, opts)
+        except FDISynthesisError as exc:
+            raise FDISynthesisError(f"SFDI row {i} {row.tolist()}: {exc}") from exc
+        Qs.append(Q)
+        Rs.append(R)
+        infos.append(info)
+    return Qs, Rs, infos

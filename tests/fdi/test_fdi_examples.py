@@ -1,0 +1,163 @@
+"""Varga's book examples 5.2, 5.4, 5.10 and the TVC case 1 of the paper (Sec. 4.3)."""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+import pytest
+from fdi_systems import (
+    decoupling_error,
+    eval_sys,
+    triplex,
+    tvc_case1,
+    varga_52,
+    varga_54,
+)
+
+from tvcfdi.fdi import (
+    FDISynthesisError,
+    efdisyn,
+    efdsyn,
+    fdichkspec,
+    fdigenspec,
+    fdimodset,
+    fdiscond,
+    fdisspec,
+    fditspec,
+    is_fault_detectable,
+    is_strongly_detectable,
+    is_strongly_isolable,
+    is_weakly_isolable,
+)
+
+LAMS = [0.3j, 1.0 + 2.0j, 7.0j, -0.4 + 0.1j]
+
+
+@pytest.fixture(scope="module")
+def ex54():
+    m = fdimodset(varga_54(), controls=[0], disturbances=[1], faults=[0], faults_sen=[1])
+    return m, efdsyn(m, sdeg=-3, rdim=1)
+
+
+def test_ex54_filter_matches_book(ex54):
+    m, (Q, R, info) = ex54
+    assert Q.sys.input_labels == ["y[0]", "y[1]", "u[0]"]
+    assert info.order == 1 and info.degs == [1]
+    np.testing.assert_allclose(np.linalg.eigvals(Q.sys.A), [-3.0], atol=1e-10)
+    # normalise Rf[0,0](inf) = 1
+    scale = float(np.asarray(R.sys.D)[0, 0])
+    for lam in LAMS:
+        Qv = eval_sys(Q.sys, lam)[0] / scale
+        Rv = eval_sys(R.sys, lam)[0] / scale
+        expected_q = [0.0, (lam - 3) / (lam + 3), -(lam + 2) / (lam + 3)]
+        expected_r = [(lam + 2) / (lam + 3), (lam - 3) / (lam + 3)]
+        np.testing.assert_allclose(Qv, expected_q, atol=1e-10)
+        np.testing.assert_allclose(Rv, expected_r, atol=1e-10)
+    assert info.S.astype(int).tolist() == [[1, 1]]
+    assert fdisspec(R, 0.0).astype(int).tolist() == [[1, 1]]
+    assert decoupling_error(m, Q, m.disturbances, LAMS) < 1e-12
+
+
+def test_ex54_chkspec_and_names(ex54):
+    m, (Q, R, info) = ex54
+    rdims, orders, least = fdichkspec(m, [[0, 1], [1, 0], [1, 1]])
+    assert rdims.tolist() == [0, 0, 1]
+    assert orders.tolist() == [-1, -1, 1]
+    assert least.tolist() == [-1, -1, 1]
+    assert m.sys.input_labels == ["u[0]", "u[1]", "f_u[0]", "f_y[1]"]
+    assert R.fault_names == ["f_u[0]", "f_y[1]"]
+    assert fdigenspec(m).tolist() == [[1, 1]]
+    with pytest.raises(FDISynthesisError, match=r"SFDI row 0 \[0, 1\]"):
+        efdisyn(m, [[0, 1]])
+
+
+def test_ex52_infeasible():
+    m = fdimodset(varga_52(), controls=[0], disturbances=[1], faults=[2, 3])
+    with pytest.raises(FDISynthesisError, match="fault 'u\\[2\\]' is not detectable"):
+        efdsyn(m)
+    assert fdigenspec(m).tolist() == [[0, 1]]
+    assert not is_fault_detectable(m)
+    # the second fault alone is detectable and isolable from the first
+    Qs, Rs, infos = efdisyn(m, [[0, 1]], sdeg=-1)
+    assert infos[0].S.astype(int).tolist() == [[0, 1]]
+
+
+def test_ex510_triplex():
+    G = triplex(7)
+    m = fdimodset(G, controls=[0], disturbances=[1], faults_sen=[0, 1, 2])
+    S = np.array([[0, 1, 1], [1, 0, 1], [1, 1, 0]])
+    Qs, Rs, infos = efdisyn(m, S)
+    assert [i.order for i in infos] == [0, 0, 0]
+    Sres = np.vstack([fditspec(R) for R in Rs]).astype(int)
+    np.testing.assert_array_equal(Sres, S)
+    gen = {tuple(r) for r in fdigenspec(m).tolist()}
+    assert gen == {(1, 1, 1), (0, 1, 1), (1, 0, 1), (1, 1, 0)}
+    for Q, row in zip(Qs, S, strict=True):
+        dec = [m.faults[j] for j in range(3) if row[j] == 0]
+        assert decoupling_error(m, Q, m.disturbances + dec, LAMS) < 1e-10
+    assert is_strongly_isolable(m, S, freqs=[0.0])
+    assert not is_weakly_isolable(m)  # identity structure impossible with one redundancy
+
+
+@pytest.fixture(scope="module")
+def tvc1():
+    m = fdimodset(tvc_case1(), controls=["v_q"], disturbances=["d"],
+                  faults_sen=["omega_m", "y_a", "i_q"])
+    return m, efdisyn(m, np.eye(3), poles=[-10], fd_freq=0)
+
+
+def test_tvc_case1_orders_structure_decoupling(tvc1):
+    m, (Qs, Rs, infos) = tvc1
+    assert m.sys.input_labels == ["v_q", "d", "f_omega_m", "f_y_a", "f_i_q"]
+    assert [i.order for i in infos] == [1, 0, 1]
+    assert sum(i.order for i in infos) == 2
+    S = np.vstack([fdisspec(R, 0.0) for R in Rs]).astype(int)
+    np.testing.assert_array_equal(S, np.eye(3, dtype=int))
+    lams = [1j, 30j, 400j, 2000j, -3 + 5j]
+    for Q in Qs:
+        assert decoupling_error(m, Q, m.disturbances, lams) < 1e-8
+    # poles: the dynamic filters have their single pole at -10 (see docs/fdi.md)
+    for Q, info in zip(Qs, infos, strict=True):
+        if info.order:
+            np.testing.assert_allclose(np.linalg.eigvals(Q.sys.A), [-10.0], rtol=1e-9)
+
+
+def test_tvc_case1_filter_shapes(tvc1):
+    """r1 compares s*theta_m with omega_m (zero at s=0 on theta_m), r2 is static."""
+    m, (Qs, Rs, infos) = tvc1
+    q1_0 = eval_sys(Qs[0].sys, 0.0)[0]
+    assert abs(q1_0[0]) < 1e-9 * np.abs(q1_0).max()  # theta_m channel vanishes at DC
+    q2 = np.asarray(Qs[1].sys.D)[0]
+    Lg = 7.96e-4
+    # r2 = y_a - Lg theta_m (up to scale); no omega_m, i_q, v_q
+    assert q2[0] / q2[2] == pytest.approx(-Lg, rel=1e-9)
+    assert np.abs(q2[[1, 3, 4]]).max() < 1e-9 * abs(q2[2])
+    # r3 uses only i_q and v_q: ((Lm s + Rm) i_q - v_q) / (s + 10) up to scale
+    for lam in (2j, 50j):
+        q3 = eval_sys(Qs[2].sys, lam)[0]
+        assert np.abs(q3[:3]).max() < 1e-8 * np.abs(q3).max()
+        assert q3[3] / q3[4] == pytest.approx(-(1e-3 * lam + 0.5), rel=1e-8)
+    scond, beta, gamma = fdiscond(Rs[2], SFDI=[[0, 0, 1]], freq=[0.0])
+    assert scond[0] == pytest.approx(1.0)
+    assert is_strongly_detectable(m, [0.0])
+    assert is_strongly_isolable(m, freqs=[0.0])
+
+
+def test_strong_detection_failure_message():
+    # x' = -x + u + f, y_a = d, y_b = f - x: the fault reaches the only d-free output
+    # through s/(s+1) (after removing u), which vanishes at DC.
+    G = ct.ss([[-1.0]], [[1.0, 1.0, 0.0]], [[0.0], [-1.0]],
+              [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]], inputs=["u", "f", "d"],
+              outputs=["y_a", "y_b"])
+    m = fdimodset(G, controls=["u"], faults=["f"], disturbances=["d"])
+    with pytest.raises(FDISynthesisError,
+                       match=r"fault 'f' is not strongly detectable at frequency 0: "
+                             r"rank\[Gd Gf_j\]\(0\) = rank Gd\(0\)"):
+        efdsyn(m, fd_freq=0.0, sdeg=-1)
+    assert not is_strongly_detectable(m, [0.0])
+    assert is_strongly_detectable(m, [1.0])
+    Q, R, info = efdsyn(m, sdeg=-1)  # weak detection is possible
+    assert info.S.astype(int).tolist() == [[1]]
+    assert fdisspec(R, 0.0).astype(int).tolist() == [[0]]
+    assert fdigenspec(m, fd_freq=0.0).shape == (0, 1)
+    assert fdigenspec(m).tolist() == [[1]]
