@@ -15,6 +15,7 @@ from typing import Annotated
 import numpy as np
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from tvcfdi.errors import EXIT_INPUT_ERROR, InputError
@@ -36,7 +37,7 @@ def _console(stderr: bool = False) -> Console:
 
 
 def _fail(message: str) -> None:
-    _console(stderr=True).print(f"[bold red]error:[/] {message}", soft_wrap=True)
+    _console(stderr=True).print(f"[bold red]error:[/] {escape(message)}", soft_wrap=True)
     raise typer.Exit(EXIT_INPUT_ERROR)
 
 
@@ -191,6 +192,164 @@ def model_cmd(
         dc.add_row(name, *(_fmt(g) for g in gains[i, :2]))
     out.print(dc)
     _print_budgets(out, p)
+
+
+def _tf_text(num: np.ndarray, den: np.ndarray) -> str:
+    def poly(c: np.ndarray) -> str:
+        terms = []
+        deg = len(c) - 1
+        for k, a in enumerate(c):
+            if a == 0:
+                continue
+            power = deg - k
+            mono = "" if power == 0 else ("s" if power == 1 else f"s^{power}")
+            coef = f"{a:.6g}" if (mono == "" or abs(a) != 1) else ("-" if a < 0 else "")
+            terms.append(f"{coef}{' ' if coef not in ('', '-') and mono else ''}{mono}")
+        return " + ".join(terms).replace("+ -", "- ") or "0"
+
+    return f"({poly(num)}) / ({poly(den)})" if len(den) > 1 else poly(num / den[0])
+
+
+def _residual_rows(q) -> list[tuple[str, str]]:
+    """Nonzero entries of a one-output filter as transfer functions, for display only.
+
+    Coefficients below 1e-9 of the row's largest are round-off from the orthogonal reductions
+    and are not printed (the filter file keeps every digit).
+    """
+    import control as ct
+
+    rows = []
+    tf = ct.ss2tf(q)
+    nums = [np.atleast_1d(np.ravel(tf.num[0][j])).astype(float) for j in range(q.ninputs)]
+    dens = [np.atleast_1d(np.ravel(tf.den[0][j])).astype(float) for j in range(q.ninputs)]
+    scale = max(float(np.abs(n).max()) for n in nums) or 1.0
+    for j, name in enumerate(q.input_labels):
+        num = np.where(np.abs(nums[j]) < 1e-9 * scale, 0.0, nums[j])
+        if not num.any():
+            continue
+        num = np.trim_zeros(num, "f")
+        rows.append((name, _tf_text(num, dens[j])))
+    return rows
+
+
+@app.command("analyze")
+@user_errors
+def analyze_cmd(
+    params: ParamsOption = None,
+    disturbance: Annotated[Disturbance, typer.Option(
+        help="Where d enters: motor shaft (paper Eq. 16) or nozzle gimbal.")] = Disturbance.motor,
+    back_emf: Annotated[bool, typer.Option(
+        "--back-emf", help="Add the back-EMF term that Eq. 8 neglects.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of tables.")] = False,
+) -> None:
+    """Compute Table 1: detectability and isolability of the sensor faults in all five cases."""
+    import json
+
+    from tvcfdi.tvc import load_params
+    from tvcfdi.tvc.table1 import analyze
+
+    p = load_params(params)
+    result = analyze(p, disturbance=disturbance.value, back_emf=back_emf)
+    if as_json:
+        typer.echo(json.dumps(result, indent=2))
+        return
+    out = _console()
+    table = Table(title=f"Table 1 computed for {p.name} (d at the {disturbance.value}"
+                  f"{', with back-EMF' if back_emf else ''}); paper in brackets",
+                  title_justify="left")
+    for col in ("case", "outputs", "faults", "complete", "strong", "isolability",
+                "least orders (S = I)"):
+        table.add_column(col)
+
+    def cell(value, paper) -> str:
+        shown = {True: "yes", False: "no", None: "-"}.get(value, value)
+        shown_paper = {True: "yes", False: "no", None: "empty"}.get(paper, paper)
+        flag = "" if paper == value else " [yellow]≠[/]"
+        return f"{shown} ({shown_paper}){flag}"
+
+    for c in result["cases"]:
+        paper = c["paper"]
+        orders = c["identity_spec"]["least_orders"]
+        table.add_row(c["name"], ", ".join(c["outputs"]), ", ".join(c["faults"]),
+                      cell(c["complete_detectability"], paper.get("complete_detectability")),
+                      cell(c["strong_detectability"], paper.get("strong_detectability")),
+                      cell(c["isolability"], paper.get("isolability")),
+                      ", ".join("-" if o < 0 else str(o) for o in orders))
+    out.print(table)
+    per = Table(title="Per fault: detectable / strongly (DC) / isolable / strongly isolable",
+                title_justify="left")
+    per.add_column("case")
+    for name in ("theta_m", "omega_m", "y_a", "i_q", "F_e"):
+        per.add_column(name)
+    mark = {True: "✓", False: "·"}
+    for c in result["cases"]:
+        cells = []
+        for name in ("theta_m", "omega_m", "y_a", "i_q", "F_e"):
+            v = c["per_fault"].get(name)
+            cells.append("" if v is None else " ".join(mark[v[k]] for k in (
+                "detectable", "strongly_detectable", "isolable", "strongly_isolable")))
+        per.add_row(c["name"], *cells)
+    out.print(per)
+    lines = [(c["name"], d) for c in result["cases"] for d in c["disagreements"]]
+    if lines:
+        out.print("[bold]Disagreements with the paper[/]")
+        for name, line in lines:
+            out.print(f"  {name}: {escape(line)}", soft_wrap=True)
+
+
+@app.command("synthesize")
+@user_errors
+def synthesize_cmd(
+    case: Annotated[str, typer.Option(help="Table 1 configuration, case1 ... case5.")] = "case1",
+    params: ParamsOption = None,
+    poles: Annotated[str, typer.Option(
+        help="Filter poles [rad/s], comma separated; complex as -5+3j,-5-3j.")] = "-10",
+    rate: Annotated[float | None, typer.Option(
+        help="Sample rate [Hz] of the discrete bank.", show_default="current-loop rate")] = None,
+    method: Annotated[str, typer.Option(help="Discretisation: tustin or zoh.")] = "tustin",
+    out_file: Annotated[Path | None, typer.Option(
+        "--out", help="Filter file to write.", show_default="filters_<case>.json")] = None,
+) -> None:
+    """Design the residual-generator bank (identity specification, strong at DC) and save it."""
+    from tvcfdi.fdi import FDISynthesisError
+    from tvcfdi.tvc import load_params
+    from tvcfdi.tvc.bank import design_bank
+    from tvcfdi.tvc.filterfile import save_bank
+
+    p = load_params(params)
+    try:
+        pole_list = [complex(x.strip().replace(" ", "")) for x in poles.split(",") if x.strip()]
+    except ValueError:
+        raise ValueError(f"--poles {poles!r} is not a comma-separated list of numbers "
+                         "(e.g. -10 or -5+3j,-5-3j)") from None
+    if method not in ("tustin", "zoh"):
+        raise ValueError(f"--method {method!r}: choose tustin or zoh")
+    try:
+        bank = design_bank(p, case, poles=pole_list, rate=rate, method=method)
+    except FDISynthesisError as error:
+        raise ValueError(f"the identity specification is not achievable for {case}: {error}. "
+                         "Run 'tvcfdi analyze' to see which signatures are") from None
+    target = out_file or Path(f"filters_{case}.json")
+    save_bank(bank, target)
+    out = _console()
+    inputs = escape("[" + ", ".join(bank.inputs) + "]")
+    out.print(f"[bold]Residual generators[/] for {case} ({p.name}), inputs {inputs}, sampled "
+              f"at {1 / bank.sample_time:g} Hz ({bank.discretization})")
+    for r in bank.residuals:
+        poles_text = ", ".join(_show_pole(z) for z in r.poles) or "none (static)"
+        out.print(f"\n[bold]{r.name}[/]: order {r.order}, poles {poles_text}")
+        for name, text in _residual_rows(r.sys):
+            out.print(f"    from {name:8s} {escape(text)}", soft_wrap=True)
+    total = sum(r.order for r in bank.residuals)
+    out.print(f"\ntotal order {total}; structure matrix (rows residuals, columns "
+              f"{', '.join(bank.faults)}):")
+    for row in np.asarray(bank.structure_matrix, dtype=int):
+        out.print("    " + " ".join(str(v) for v in row))
+    out.print(f"wrote {target}")
+
+
+def _show_pole(z: complex) -> str:
+    return f"{z.real:.4g}" if abs(z.imag) < 1e-12 else f"{z.real:.4g}{z.imag:+.4g}j"
 
 
 def main() -> None:  # pragma: no cover - console-script entry

@@ -1,0 +1,140 @@
+"""Table 1 computed, against an independent rank oracle and the hand analysis of the physics."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+import slycot
+
+from tvcfdi.tvc import CASES, load_params, synthesis_model
+from tvcfdi.tvc.table1 import analyze, analyze_case
+
+
+def _normal_rank(A, B, C, D) -> int:
+    """Normal rank of C (sI - A)^-1 B + D from SLICOT's AB08ND (system-pencil reduction)."""
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    if m == 0:
+        return 0
+    out = slycot.ab08nd(n, m, p, A, B, C, D, equil="S")
+    return int(out[1])
+
+
+def _rank_at_zero(A, B, C, D) -> int:
+    """Rank of G(0) from the system pencil at s = 0: rank [[A, B], [C, D]] - n."""
+    n = A.shape[0]
+    if B.shape[1] == 0:
+        return 0
+    S = np.block([[A, B], [C, D]])
+    scale = 1.0 / np.maximum(np.abs(S).max(axis=1, keepdims=True), 1e-300)
+    S = S * scale  # row equilibration: the TVC entries span 1e-4 .. 1e8
+    s = np.linalg.svd(S, compute_uv=False)
+    return int(np.sum(s > s[0] * 1e-10)) - n
+
+
+def _oracle(case: str, disturbance: str = "motor"):
+    """Per-fault flags from rank conditions (Eqs. 24-28) computed without tvcfdi.fdi."""
+    sys = synthesis_model(load_params(), case=case, disturbance=disturbance)
+    A, B, C, D = (np.asarray(x, dtype=float) for x in (sys.A, sys.B, sys.C, sys.D))
+    faults = CASES[case].faults
+    cols = {name: 2 + j for j, name in enumerate(faults)}
+
+    def ranks(idx):
+        Bi, Di = B[:, idx], D[:, idx]
+        return _normal_rank(A, Bi, C, Di), _rank_at_zero(A, Bi, C, Di)
+
+    flags = {}
+    for name in faults:
+        others = [cols[f] for f in faults if f != name]
+        base, base0 = ranks([1])
+        with_j, with_j0 = ranks([1, cols[name]])
+        iso_base, iso_base0 = ranks([1, *others])
+        iso_j, iso_j0 = ranks([1, *others, cols[name]])
+        flags[name] = {
+            "detectable": with_j > base,
+            "strongly_detectable": with_j0 > base0,
+            "isolable": iso_j > iso_base,
+            "strongly_isolable": iso_j0 > iso_base0,
+        }
+    return flags
+
+
+@pytest.fixture(scope="module")
+def params():
+    return load_params()
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_per_fault_flags_match_rank_oracle(params, case):
+    assert analyze_case(params, case).per_fault == _oracle(case)
+
+
+@pytest.mark.parametrize("case", ["case1", "case2", "case4"])
+def test_per_fault_flags_match_rank_oracle_nozzle_disturbance(params, case):
+    row = analyze_case(params, case, disturbance="nozzle")
+    assert row.per_fault == _oracle(case, "nozzle")
+
+
+def test_case1_strong_fdi_with_orders_1_0_1(params):
+    # Section 4.3: Q1 first order (theta_m differentiated vs omega_m), Q2 static
+    # (theta_m vs y_a / L_g), Q3 first order (current vs voltage through 1/(L s + R)).
+    row = analyze_case(params, "case1")
+    assert row.complete_detectability and row.strong_detectability
+    assert row.isolability == "strong"
+    assert row.identity_rdims == [1, 1, 1]
+    assert row.identity_orders == [1, 0, 1]
+    assert row.disagreements == []
+
+
+def test_case2_only_the_current_fault_is_isolable(params):
+    # Without theta_m, omega_m and y_a are tied only by omega_m = s y_a / L_g: a y_a bias is
+    # differentiated away (weak detection only) and f_omega_m / f_y_a cannot be separated.
+    row = analyze_case(params, "case2")
+    assert row.complete_detectability
+    assert row.per_fault["y_a"]["detectable"] and not row.per_fault["y_a"]["strongly_detectable"]
+    assert {f for f, v in row.per_fault.items() if v["isolable"]} == {"i_q"}
+    assert row.isolability == "weak"
+    assert any("strong detectability" in line for line in row.disagreements)
+    assert any(line.startswith("isolability") for line in row.disagreements)
+
+
+def test_case3_force_sensor_restores_strong_isolation(params):
+    row = analyze_case(params, "case3")
+    assert row.strong_detectability and row.isolability == "strong"
+    assert max(row.identity_orders) <= 3  # "never overcomes three" (Section 4.3)
+
+
+def test_case4_weak_isolability(params):
+    row = analyze_case(params, "case4")
+    assert row.complete_detectability and row.isolability == "weak"
+    assert {f for f, v in row.per_fault.items() if v["isolable"]} == {"i_q"}
+
+
+def test_case5_strong_isolation_again(params):
+    row = analyze_case(params, "case5")
+    assert row.strong_detectability and row.isolability == "strong"
+
+
+def test_signatures_are_closed_and_contain_identity_rows_when_isolable(params):
+    row = analyze_case(params, "case1")
+    sigs = {tuple(r) for r in row.achievable_signatures}
+    n = len(row.faults)
+    for j in range(n):
+        assert tuple(int(k == j) for k in range(n)) in sigs
+    # any OR of two achievable signatures is achievable (sum of two residuals, generically)
+    for a, b in itertools.combinations(sigs, 2):
+        assert tuple(x | y for x, y in zip(a, b, strict=True)) in sigs
+
+
+def test_json_layout(params):
+    out = analyze(params)
+    assert out["params"] == "callisto_class" and out["disturbance"] == "motor"
+    assert [c["name"] for c in out["cases"]] == list(CASES)
+    first = out["cases"][0]
+    for key in ("outputs", "faults", "per_fault", "complete_detectability",
+                "strong_detectability", "isolability", "achievable_signatures", "paper",
+                "disagreements"):
+        assert key in first
+    assert set(first["per_fault"]["omega_m"]) == {"detectable", "strongly_detectable",
+                                                  "isolable", "strongly_isolable"}
