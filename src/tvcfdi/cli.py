@@ -28,6 +28,8 @@ app = typer.Typer(
 )
 params_app = typer.Typer(help="Show or check parameter sets.", no_args_is_help=True)
 app.add_typer(params_app, name="params")
+filter_app = typer.Typer(help="Check or show filter files.", no_args_is_help=True)
+app.add_typer(filter_app, name="filter")
 
 
 def _console(stderr: bool = False) -> Console:
@@ -330,11 +332,16 @@ def synthesize_cmd(
         raise ValueError(f"the identity specification is not achievable for {case}: {error}. "
                          "Run 'tvcfdi analyze' to see which signatures are") from None
     target = out_file or Path(f"filters_{case}.json")
+    target.parent.mkdir(parents=True, exist_ok=True)
     save_bank(bank, target)
-    out = _console()
+    _print_bank(_console(), bank, p.name)
+    _console().print(f"wrote {target}")
+
+
+def _print_bank(out: Console, bank, params_name: str) -> None:
     inputs = escape("[" + ", ".join(bank.inputs) + "]")
-    out.print(f"[bold]Residual generators[/] for {case} ({p.name}), inputs {inputs}, sampled "
-              f"at {1 / bank.sample_time:g} Hz ({bank.discretization})")
+    out.print(f"[bold]Residual generators[/] for {bank.case} ({params_name}), inputs {inputs}, "
+              f"sampled at {1 / bank.sample_time:g} Hz ({bank.discretization})")
     for r in bank.residuals:
         poles_text = ", ".join(_show_pole(z) for z in r.poles) or "none (static)"
         out.print(f"\n[bold]{r.name}[/]: order {r.order}, poles {poles_text}")
@@ -345,7 +352,21 @@ def synthesize_cmd(
               f"{', '.join(bank.faults)}):")
     for row in np.asarray(bank.structure_matrix, dtype=int):
         out.print("    " + " ".join(str(v) for v in row))
-    out.print(f"wrote {target}")
+
+
+@filter_app.command("show")
+@user_errors
+def filter_show(
+    file: Annotated[Path, typer.Argument(help="Filter file written by 'tvcfdi synthesize'.")],
+    params: Annotated[str | None, typer.Option(
+        "--params", "-p", help="Check the file was designed for this parameter set.")] = None,
+) -> None:
+    """Check a filter file (version, shapes, stability, parameter hash) and print its bank."""
+    from tvcfdi.tvc import load_bank, load_params
+
+    p = load_params(params) if params is not None else None
+    bank = load_bank(file, params=p)
+    _print_bank(_console(), bank, bank.params_name)
 
 
 def _show_pole(z: complex) -> str:

@@ -109,3 +109,67 @@ def test_unknown_case_exit_2():
 def test_bad_enum_option_is_a_usage_error():
     result = _run("model", "--disturbance", "wind")
     assert result.exit_code == 2
+
+
+# --- analyze, synthesize, filter show ------------------------------------------------------
+
+def test_analyze_json_schema():
+    import json
+
+    result = _run("analyze", "--json")
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.output)
+    assert data["params"] == "callisto_class" and len(data["cases"]) == 5
+    case1 = data["cases"][0]
+    assert case1["isolability"] == "strong" and case1["disagreements"] == []
+    assert case1["per_fault"]["y_a"] == {"detectable": True, "strongly_detectable": True,
+                                        "isolable": True, "strongly_isolable": True}
+
+
+def test_analyze_human_table_flags_disagreements():
+    result = _run("analyze")
+    assert result.exit_code == 0, result.output
+    assert "Disagreements with the paper" in result.output and "case2" in result.output
+
+
+def test_synthesize_writes_a_loadable_filter_file(tmp_path):
+    from tvcfdi.tvc import load_bank, load_params
+
+    out = tmp_path / "sub" / "bank.json"
+    result = _run("synthesize", "--case", "case1", "--out", str(out))
+    assert result.exit_code == 0, result.output
+    assert "total order 2" in result.output and "order 0" in result.output
+    bank = load_bank(out, params=load_params())
+    assert [r.order for r in bank.residuals] == [1, 0, 1]
+    shown = _run("filter", "show", str(out), "--params", "callisto_class")
+    assert shown.exit_code == 0 and "r_y_a" in shown.output
+
+
+@pytest.mark.parametrize(
+    "args, expect",
+    [
+        (("--case", "case9"), "unknown case"),
+        (("--poles", "3"), "not stable"),
+        (("--poles", "-1+2j"), "self-conjugate"),
+        (("--poles", "fast"), "comma-separated"),
+        (("--rate", "2"), "twice the fastest filter pole"),
+        (("--case", "case2"), "not achievable"),
+        (("--method", "euler"), "tustin or zoh"),
+    ],
+)
+def test_synthesize_bad_input_exit_2(tmp_path, args, expect):
+    result = _run("synthesize", *args, "--out", str(tmp_path / "f.json"))
+    assert result.exit_code == 2, result.output
+    assert expect in result.output and "Traceback" not in result.output
+    assert not (tmp_path / "f.json").exists()
+
+
+def test_filter_file_wrong_version_or_params_exit_2(tmp_path):
+    out = tmp_path / "bank.json"
+    assert _run("synthesize", "--out", str(out)).exit_code == 0
+    other = _run("filter", "show", str(out), "--params", "vega_p80_class")
+    assert other.exit_code == 2 and "params_hash" in other.output
+    old = tmp_path / "old.json"
+    old.write_text(out.read_text().replace('"format_version": 1', '"format_version": 0'))
+    stale = _run("filter", "show", str(old))
+    assert stale.exit_code == 2 and "format_version" in stale.output
