@@ -104,6 +104,8 @@ def decoupling_error(model, Q, cols, lams):
     """max_lam ||Q(lam) [G_cols; I_u 0](lam)|| / (||Q|| ||Ge||)."""
     mu = len(model.controls)
     worst = 0.0
+    if mu + len(cols) == 0:
+        return worst
     for lam in lams:
         G = eval_model(model, lam, list(model.controls) + cols)
         Ge = np.vstack([G, np.hstack([np.eye(mu), np.zeros((mu, len(cols)))])])

@@ -16,7 +16,6 @@ import itertools
 import control as ct
 import numpy as np
 
-from tvcfdi.lti.nullspace import pole_nullspace
 from tvcfdi.lti.ss import eval_ss, freq_point, hinfnorm, minreal
 from tvcfdi.lti.tolerance import TolerancePolicy
 
@@ -25,9 +24,9 @@ from .synthesis import (
     FDIFilterIF,
     _basis_degrees,
     _pencils,
-    _phi,
     _prepare,
     _unit_cols,
+    detect_flags,
 )
 
 
@@ -71,10 +70,15 @@ def _entry_norms(s: ct.StateSpace) -> np.ndarray:
 def fditspec(R, fd_tol: float = 1e-4) -> np.ndarray:
     """Weak structure matrix of an internal form (``True`` where ``R_ij != 0``).
 
-    Entry ``(i, j)`` counts as nonzero when its peak gain ``||R_ij||_inf``
-    exceeds ``fd_tol`` times the reference of row ``i``: the largest peak gain
-    over all inputs of that row (faults, and noise/aux for an
-    :class:`FDIFilterIF`), or 1 if that is smaller than machine precision.
+    For an internal form produced by the synthesis (it carries reference
+    gains), entry ``(i, j)`` is nonzero when, at one of the stored test points
+    ``lam_k``, ``|R_ij(lam_k)| > fd_tol * ||Q_i(lam_k)|| ||G_fj(lam_k)||`` in
+    the equilibrated plant coordinates. Since ``R_ij = Q_i G_fj`` the ratio
+    lies in ``[0, 1]``; it is invariant to fault, input and output scaling
+    and to state transformations. Otherwise (a plain system) entry ``(i, j)``
+    is nonzero when ``||R_ij||_inf`` exceeds ``fd_tol`` times the largest peak
+    gain of row ``i`` (faults, and noise/aux for an :class:`FDIFilterIF`), or
+    ``fd_tol`` if that is below machine precision.
 
     Parameters
     ----------
@@ -94,6 +98,14 @@ def fditspec(R, fd_tol: float = 1e-4) -> np.ndarray:
     [[1, 0]]
     """
     s = _fault_ss(R)
+    if isinstance(R, FDIFilterIF) and R.ref_gain is not None:
+        ratio = np.zeros((s.noutputs, s.ninputs))
+        for k, lam in enumerate(R.ref_points):
+            val = np.abs(eval_ss(s.A, s.B, s.C, s.D, lam))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                r = np.where(R.ref_gain[k] > 0, val / R.ref_gain[k], 0.0)
+            ratio = np.maximum(ratio, r)
+        return ratio > fd_tol
     G = _entry_norms(s)
     if isinstance(R, FDIFilterIF):
         ref = _entry_norms(R.sys).max(axis=1) if R.sys.ninputs else np.zeros(s.noutputs)
@@ -153,21 +165,10 @@ def _detectable_faults(pr, pen, eta, tol, fd_freq, fd_tol, fd_gain_tol):
     M0, N0, tin = pen
     disc = not (pr.dt is None or pr.dt == 0)
     pl = [0.5 if disc else -1.0] * eta
-    sol = pole_nullspace(M0, N0, pl, tol)
     Fn = _unit_cols(tin(pr.B[:, pr.ifa], pr.D[:, pr.ifa]))
-    Rv = np.concatenate([sol.betas @ Fn, sol.deltas[:, None, :] @ Fn], axis=1)
     lams = [freq_point(w, pr.dt) for w in ([] if fd_freq is None else np.atleast_1d(fd_freq))]
-    phis = [_phi(sol.L, sol.c, lam) for lam in lams]
-    det = np.zeros(len(pr.ifa), dtype=bool)
-    for j in range(len(pr.ifa)):
-        G = Rv[:, :, j]
-        ok = sol.dim > 0 and np.linalg.norm(G) > fd_tol
-        for ph in phis:
-            if not ok:
-                break
-            ok = np.linalg.norm(G @ ph) > fd_gain_tol * np.linalg.norm(G) * np.linalg.norm(ph)
-        det[j] = ok
-    return det
+    weak, strong = detect_flags(M0, N0, pl, Fn, list(range(len(pr.ifa))), lams, tol)
+    return weak & strong.all(axis=1)
 
 
 def fdigenspec(sysf: FDIModel, *, fd_freq=None, fd_tol=1e-4, fd_gain_tol=1e-2, atol=0.0,

@@ -72,6 +72,11 @@ class FDIFilterIF:
     faults: list[int] = field(default_factory=list)
     noise: list[int] = field(default_factory=list)
     aux: list[int] = field(default_factory=list)
+    #: optional reference for the weak structure test (set by the synthesis):
+    #: test points ``lam_k`` and gains ``ref_gain[k, i, j] = ||Q_i(lam_k)|| ||G_fj(lam_k)||``
+    #: measured in the equilibrated plant coordinates (see ``fditspec``).
+    ref_points: np.ndarray | None = None
+    ref_gain: np.ndarray | None = None
 
     @property
     def fault_names(self) -> list[str]:
@@ -176,6 +181,8 @@ class _Prep:
     dt: object
     names_in: list[str]
     names_out: list[str]
+    col_scale: np.ndarray
+    row_scale: np.ndarray
 
 
 def _prepare(model: FDIModel) -> _Prep:
@@ -183,10 +190,31 @@ def _prepare(model: FDIModel) -> _Prep:
         raise TypeError("expected an FDIModel (use fdimodset)")
     A, B, C, D = model.matrices()
     n = A.shape[0]
-    if n > 0:
-        A, B, C, _ = balance(A, B, C)
+    # input column and output row equilibration (exact: undone on Q and R), then
+    # diagonal state balancing (tb01id, powers of the radix)
+    # alternating (Sinkhorn-like) sweeps with power-of-two factors, so that the
+    # equilibrated data do not depend on how the user scaled inputs/outputs/states
+    cn = np.ones(B.shape[1])
+    rn = np.ones(C.shape[0])
+
+    def _pow2(x):
+        x = np.where(x > 0, x, 1.0)
+        return 2.0 ** np.round(np.log2(x))
+
+    # the plant part [A, B_ud; C, D_ud] is balanced; fault/noise/aux columns are only
+    # normalised (a fault column must not set the scale of an output)
+    ud = list(model.controls) + list(model.disturbances)
+    for _ in range(6):
+        c = _pow2(np.linalg.norm(np.vstack([B, D]), axis=0)) if B.shape[1] else np.ones(0)
+        B, D, cn = B / c, D / c, cn * c
+        r = _pow2(np.linalg.norm(np.hstack([C, D[:, ud]]), axis=1))
+        C, D, rn = C / r[:, None], D / r[:, None], rn * r
+        if n > 0:
+            # state scaling from the plant part, applied to every input column
+            A, _, C, sc = balance(A, B[:, ud], C)
+            B = B / sc[:, None]
     return _Prep(
-        A=A, B=B, C=C, D=D, n=n, p=C.shape[0],
+        A=A, B=B, C=C, D=D, n=n, p=C.shape[0], col_scale=cn, row_scale=rn,
         iu=list(model.controls), idd=list(model.disturbances), ifa=list(model.faults),
         iw=list(model.noise), iaux=list(model.aux), dt=model.sys.dt,
         names_in=list(model.sys.input_labels), names_out=list(model.sys.output_labels),
@@ -314,6 +342,9 @@ def _design(
             pl = _pole_list(eta, poles, sdeg, pr.dt)
             _check_poles(pl, smarg, pr.dt)
             sol = pole_nullspace(M0, N0, pl, tol)
+            weak, strong = detect_flags(M0, N0, pl, Fn, det_f, lams, tol, base_dim=sol.dim)
+            if not (weak.all() and strong.all()):
+                continue
             res = _select(sol, Fn, det_f, lams, rdim_, fd_tol, fd_gain_tol)
             if res is not None:
                 result = (eta, sol, res)
@@ -352,8 +383,11 @@ def _design(
     # assemble Q and R (internal form over [f w aux])
     cols_in = pr.ifa + pr.iw + pr.iaux
     Xin = tin(pr.B[:, cols_in], pr.D[:, cols_in])
-    BQ, DQ = Bw @ Tq, Dw @ Tq
-    BR, DR = Bw @ Xin, Dw @ Xin
+    # undo the equilibration: y_s = y / row_scale, inputs_s = col_scale * inputs
+    sq = np.concatenate([1.0 / pr.row_scale, pr.col_scale[pr.iu]])
+    BQ, DQ = (Bw @ Tq) * sq, (Dw @ Tq) * sq
+    sr = pr.col_scale[cols_in]
+    BR, DR = (Bw @ Xin) * sr, (Dw @ Xin) * sr
     # normalisation: largest fault-channel peak gain of each row = 1
     mf = len(pr.ifa)
     for k in range(CQ.shape[0]):
@@ -377,8 +411,43 @@ def _hinf_entry(A, b, c, d, dt) -> float:
     return hinfnorm(ct.ss(A, b.reshape(n, 1), c.reshape(1, n), [[d]], dt))
 
 
+def detect_flags(M0, N0, pl, Fn, faults, lams, tol: TolerancePolicy, base_dim=None):
+    """Rank-based detectability of each fault by the degree-``len(pl)`` solution space.
+
+    ``weak[j]``: some solution has ``R_fj != 0``, i.e. adding the constraints
+    ``R_fj == 0`` lowers the solution-space dimension; ``strong[j, k]``: adding
+    ``R_fj(lam_k) = 0`` lowers it. All decisions are SVD ranks of the same
+    linear system under the tolerance policy.
+    """
+    from tvcfdi.lti.nullspace import fault_constraints, observable_pair
+
+    L, c = observable_pair(pl)
+    if base_dim is None:
+        base_dim = pole_nullspace(M0, N0, pl, tol).dim
+    weak = np.zeros(len(faults), dtype=bool)
+    strong = np.zeros((len(faults), len(lams)), dtype=bool)
+    if base_dim == 0:
+        return weak, strong
+    for a, j in enumerate(faults):
+        b = Fn[:, j]
+        dw = pole_nullspace(M0, N0, pl, tol, extra=fault_constraints(L, c, b)).dim
+        weak[a] = dw < base_dim
+        if not weak[a]:
+            continue
+        for k, lam in enumerate(lams):
+            ds = pole_nullspace(M0, N0, pl, tol, extra=fault_constraints(L, c, b, lam)).dim
+            strong[a, k] = ds < base_dim
+    return weak, strong
+
+
 def _select(sol, Fn, det_f, lams, rdim, fd_tol, fd_gain_tol):
-    """Choose ``h`` (rdim x q) on the solution space; None if impossible."""
+    """Choose ``h`` (rdim x q) on the solution space; None if no trial passes.
+
+    Feasibility has been established by :func:`detect_flags`; here a
+    combination is accepted when it is not degenerate relative to the
+    solution space itself (``||h G_j|| >= 1e-3 ||G_j||``) and, at each
+    frequency, ``|R_fj(lam)| >= fd_gain_tol ||R_fj||_inf``.
+    """
     q = sol.dim
     if q < rdim:
         return None
@@ -387,14 +456,6 @@ def _select(sol, Fn, det_f, lams, rdim, fd_tol, fd_gain_tol):
     # r_ij = [beta_i F_j; delta_i F_j] in R^{eta+1}
     Rv = np.concatenate([sol.betas @ Fn, sol.deltas[:, None, :] @ Fn], axis=1)  # q x (eta+1) x mf
     phis = [_phi(L, c, lam) for lam in lams]
-    # feasibility of each detected fault over the whole space
-    for j in det_f:
-        G = Rv[:, :, j]
-        if np.linalg.norm(G) <= fd_tol:
-            return None
-        for ph in phis:
-            if np.linalg.norm(G @ ph) <= fd_gain_tol * np.linalg.norm(G) * np.linalg.norm(ph):
-                return None
     rng = np.random.default_rng(20170101)
     best, best_score = None, -1.0
     trials = [np.eye(q)[:rdim]] if q == rdim else []
@@ -405,10 +466,9 @@ def _select(sol, Fn, det_f, lams, rdim, fd_tol, fd_gain_tol):
         ok = True
         for j in det_f:
             vj = np.einsum("kq,qe->ke", h, Rv[:, :, j])  # rdim x (eta+1)
-            coef = np.linalg.norm(np.concatenate([h @ sol.betas.reshape(q, -1), h @ sol.deltas],
-                                                 axis=1))
+            coef = np.linalg.norm(Rv[:, :, j])
             wj = np.linalg.norm(vj)
-            if wj <= fd_tol * coef:
+            if coef == 0 or wj < 1e-3 * coef:
                 ok = False
                 break
             score = min(score, wj / coef)
@@ -472,23 +532,20 @@ def _explain_infeasible(pr, dec, det_f, freqs, lams, fnames, tol, M0, N0, degs, 
     """Raise an FDISynthesisError that names the failing fault/frequency."""
     eta = max(degs)
     pl = _pole_list(eta, poles, sdeg, pr.dt)
-    sol = pole_nullspace(M0, N0, pl, tol)
-    Rv = np.concatenate([sol.betas @ Fn, sol.deltas[:, None, :] @ Fn], axis=1)
+    weak, strong = detect_flags(M0, N0, pl, Fn, det_f, lams, tol)
     A, C = pr.A, pr.C
     Bd, Dd = pr.B[:, dec], pr.D[:, dec]
-    for j in det_f:
-        G = Rv[:, :, j]
+    for a, j in enumerate(det_f):
         fj = pr.ifa[j]
         Bfj = np.hstack([Bd, pr.B[:, [fj]]])
         Dfj = np.hstack([Dd, pr.D[:, [fj]]])
-        if np.linalg.norm(G) <= fd_tol:
+        if not weak[a]:
             raise FDISynthesisError(
                 f"fault '{fnames[j]}' is not detectable: rank[Gd Gf_j] = rank Gd "
                 "(Gd including the faults to decouple)"
             )
-        for w, lam in zip(freqs, lams, strict=True):
-            ph = _phi(sol.L, sol.c, lam)
-            if np.linalg.norm(G @ ph) <= fd_gain_tol * np.linalg.norm(G) * np.linalg.norm(ph):
+        for k, (w, lam) in enumerate(zip(freqs, lams, strict=True)):
+            if not strong[a, k]:
                 r1 = pencil_rank(A, Bfj, C, Dfj, lam, tol=tol) - pr.n
                 r0 = pencil_rank(A, Bd, C, Dd, lam, tol=tol) - pr.n
                 raise FDISynthesisError(
@@ -531,6 +588,32 @@ def _check_decoupling(model: FDIModel, Qm, dec_cols: list[int], tol_rel=1e-7):
     return worst
 
 
+def _test_points(model: FDIModel) -> np.ndarray:
+    A = model.matrices()[0]
+    n = A.shape[0]
+    if _is_discrete(model.sys.dt):
+        return np.array([0.5 * np.exp(1j * (0.3 + k * 0.7)) for k in range(-2, 3)])
+    ev = np.abs(np.linalg.eigvals(A)) if n else np.array([1.0])
+    ev = ev[ev > 0]
+    wc = float(np.exp(np.mean(np.log(ev)))) if ev.size else 1.0
+    return np.array([(0.37 + 1.0j) * wc * 10.0**k for k in range(-2, 3)])
+
+
+def _reference_gains(model: FDIModel, pr: _Prep, Qm):
+    """``||Q_s,i(lam)|| * ||diag(1/row_scale) G_fj(lam)||`` at the test points."""
+    A, B, C, D = model.matrices()
+    pts = _test_points(model)
+    p = C.shape[0]
+    sq = np.concatenate([pr.row_scale, 1.0 / pr.col_scale[pr.iu]])
+    out = np.zeros((pts.size, Qm[2].shape[0], len(model.faults)))
+    for k, lam in enumerate(pts):
+        Gf = eval_ss(A, B[:, model.faults], C, D[:, model.faults], lam) / pr.row_scale[:, None]
+        Qs = eval_ss(*Qm, lam) * sq
+        out[k] = np.linalg.norm(Qs, axis=1)[:, None] * np.linalg.norm(Gf, axis=0)[None, :]
+    del p
+    return pts, out
+
+
 def _make_objects(model: FDIModel, Qm, Rm, k: int):
     pr_out = list(model.sys.output_labels)
     un = [model.sys.input_labels[i] for i in model.controls]
@@ -563,6 +646,7 @@ def _run(model, dec_f, det_f, k, opts):
     )
     _check_decoupling(model, Qm, [model.faults[j] for j in dec_f])
     Q, R = _make_objects(model, Qm, Rm, k)
+    R.ref_points, R.ref_gain = _reference_gains(model, pr, Qm)
     if opts["fd_freq"] is None:
         S = fditspec(R, fd_tol=opts["fd_tol"])
     else:

@@ -99,7 +99,37 @@ class PoleNullspace:
         return self.deltas.shape[0]
 
 
-def pole_nullspace(M0, N0, poles, tol: TolerancePolicy | None = None) -> PoleNullspace:
+def fault_constraints(L: np.ndarray, c: np.ndarray, b: np.ndarray, lam=None) -> np.ndarray:
+    """Linear constraints on ``x = [vec_r(beta), delta]`` expressing ``w(s) b = 0``.
+
+    With ``lam=None`` the rows express ``w(s) b == 0`` identically (``beta b = 0``
+    and ``delta b = 0``); otherwise they express ``w(lam) b = 0`` at the point
+    ``lam`` (real and imaginary parts).
+
+    Examples
+    --------
+    >>> L, c = observable_pair([-1.0])
+    >>> fault_constraints(L, c, np.array([1.0, 0.0])).shape
+    (2, 4)
+    """
+    eta = L.shape[0]
+    b = np.asarray(b, dtype=float).ravel()
+    r = b.size
+    if lam is None:
+        rows = np.zeros((eta + 1, eta * r + r))
+        for e in range(eta):
+            rows[e, e * r : (e + 1) * r] = b
+        rows[eta, eta * r :] = b
+        return rows
+    phi = (c @ np.linalg.inv(lam * np.eye(eta) - L)).ravel() if eta else np.zeros(0)
+    row = np.concatenate([np.kron(phi, b), b.astype(complex)])
+    if abs(np.imag(lam)) == 0 and np.allclose(row.imag, 0):
+        return row.real.reshape(1, -1)
+    return np.vstack([row.real, row.imag])
+
+
+def pole_nullspace(M0, N0, poles, tol: TolerancePolicy | None = None,
+                   extra: np.ndarray | None = None) -> PoleNullspace:
     """All proper left annihilators of ``M0 - s N0`` with denominator ``prod(s - poles)``.
 
     Parameters
@@ -110,6 +140,10 @@ def pole_nullspace(M0, N0, poles, tol: TolerancePolicy | None = None) -> PoleNul
         The ``eta`` prescribed poles (``eta = 0`` gives constant vectors).
     tol : TolerancePolicy, optional
         Rank policy; reference is the norm of the assembled linear system.
+    extra : ndarray, optional
+        Additional homogeneous constraint rows on ``x = [vec_r(beta), delta]``
+        (e.g. from :func:`fault_constraints`); each is scaled to the norm of
+        the pencil equations so that one rank decision covers all rows.
 
     Returns
     -------
@@ -145,6 +179,12 @@ def pole_nullspace(M0, N0, poles, tol: TolerancePolicy | None = None) -> PoleNul
     blocks.append(np.hstack([np.zeros((k, nb)), N0.T]))
     K = np.vstack(blocks)
     ref = max(np.linalg.norm(np.hstack([M0, N0]), 2), np.linalg.norm(L, 2) if eta else 0.0)
+    if extra is not None and len(extra):
+        ex = np.atleast_2d(np.asarray(extra, dtype=float))
+        nrm = np.linalg.norm(ex, axis=1)
+        keep = nrm > 0
+        ex = ex[keep] / nrm[keep, None] * max(ref, 1.0)
+        K = np.vstack([K, ex])
     _, s, vt = np.linalg.svd(K, full_matrices=True)
     thr = tol.threshold(ref, max(K.shape))
     rank = int(np.sum(s > thr))

@@ -228,6 +228,12 @@ def entry_is_zero(A, b, c, d, fd_tol: float = 1e-4, row_ref: float | None = None
     return bool(np.linalg.norm(c @ K) <= fd_tol * ref)
 
 
+def _ab08nd_ldwork(n: int, m: int, p: int) -> int:
+    # slycot's default (n + 3 max(m, p)) is below the LAPACK minimum for some shapes
+    s = n + max(m, p)
+    return max(1, 4 * s * s + 8 * (n + m + p) + 64)
+
+
 def gzero(sys, tol: TolerancePolicy | None = None) -> np.ndarray:
     """Transmission (invariant) zeros with slycot ``ab08nd``.
 
@@ -243,7 +249,8 @@ def gzero(sys, tol: TolerancePolicy | None = None) -> np.ndarray:
     if n == 0:
         return np.zeros(0, dtype=complex)
     tolv = 0.0 if tol is None or tol.rtol is None else float(tol.rtol)
-    out = slycot.ab08nd(n, m, p, A, B, C, D, equil="S", tol=tolv)
+    out = slycot.ab08nd(n, m, p, A, B, C, D, equil="S", tol=tolv,
+                        ldwork=_ab08nd_ldwork(n, m, p))
     nu, Af, Bf = out[0], out[8], out[9]
     if nu == 0:
         return np.zeros(0, dtype=complex)
@@ -268,7 +275,7 @@ def ab08nd_kronecker(A, B, C, D):
     n = A.shape[0]
     B = np.asarray(B, dtype=float).reshape(n, m)
     C = np.asarray(C, dtype=float).reshape(p, n)
-    out = slycot.ab08nd(n, m, p, A, B, C, D)
+    out = slycot.ab08nd(n, m, p, A, B, C, D, ldwork=_ab08nd_ldwork(n, m, p))
     rank, nkror, nkrol, kronr, kronl = out[1], out[3], out[4], out[6], out[7]
     return (
         sorted(int(k) for k in kronl[:nkrol]),

@@ -1,0 +1,160 @@
+"""Property-based tests of the synthesis on random plants with random input groups.
+
+Oracle for least orders: the left Kronecker indices reported by slycot ``ab08nd``
+for the system pencil of ``(A, [Bd Bf_dec], C, [Dd Df_dec])`` (equal to those of
+``[[Gu, Gd, Gf_dec], [I, 0, 0]]``); for a generic plant the least order of a
+scalar filter is the smallest of them.
+"""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+import pytest
+from fdi_systems import decoupling_error, stable_rss
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from tvcfdi.fdi import efdisyn, fdichkspec, fdimodset, fditspec
+from tvcfdi.lti import ab08nd_kronecker, hinfnorm, minreal
+
+POLES = [-1.0, -2.0, -3.0, -4.0, -5.0, -6.0]
+
+
+def _plant(seed: int):
+    rng = np.random.default_rng(seed)
+    p = int(rng.integers(2, 5))
+    n = int(rng.integers(p, 6))
+    mu = int(rng.integers(0, 3))
+    md = int(rng.integers(0, p - 1))
+    ma = int(rng.integers(0, 2))  # actuator faults
+    A, B, C, D = stable_rss(rng, n, p, mu + md + ma, feedthrough=bool(rng.random() < 0.5))
+    sens = sorted(rng.choice(p, size=int(rng.integers(1, p + 1)), replace=False).tolist())
+    G = ct.ss(A, B, C, D)
+    act = list(range(mu + md, mu + md + ma))
+    m = fdimodset(G, controls=list(range(mu)), disturbances=list(range(mu, mu + md)),
+                  faults=act, faults_sen=sens)
+    return rng, m
+
+
+def _oracle_least_order(m, dec_faults):
+    A, B, C, D = m.matrices()
+    cols = list(m.disturbances) + [m.faults[j] for j in dec_faults]
+    n, p = A.shape[0], C.shape[0]
+    Bx = np.hstack([B[:, cols], np.zeros((n, 1))])
+    Dx = np.hstack([D[:, cols], np.zeros((p, 1))])
+    kronl, _, _ = ab08nd_kronecker(A, Bx, C, Dx)
+    return min(kronl) if kronl else None, kronl
+
+
+def _feasible_rows(rng, m, nrows=3):
+    mf = len(m.faults)
+    cand = rng.integers(0, 2, size=(4 * nrows, mf))
+    cand = cand[cand.any(axis=1)]
+    if cand.shape[0] == 0:
+        cand = np.ones((1, mf), dtype=int)
+    rd, orders, least = fdichkspec(m, cand)
+    keep = rd > 0
+    return cand[keep][:nrows], rd[keep][:nrows], orders[keep][:nrows], least[keep][:nrows]
+
+
+def _check_plant(seed: int):
+    rng, m = _plant(seed)
+    S, rd, orders, least = _feasible_rows(rng, m)
+    if S.shape[0] == 0:
+        return None
+    Qs, Rs, infos = efdisyn(m, S, poles=POLES)
+    A, B, C, D = m.matrices()
+    ev = np.abs(np.linalg.eigvals(A))
+    lams = [0.2j * ev.min(), 1j * ev.max(), (0.5 + 1j) * np.sqrt(ev.min() * ev.max()), 3j]
+    for i, row in enumerate(S):
+        dec = [j for j in range(len(row)) if row[j] == 0]
+        # exact decoupling of u, d and the faults to decouple
+        cols = list(m.disturbances) + [m.faults[j] for j in dec]
+        assert decoupling_error(m, Qs[i], cols, lams) <= 1e-8
+        # ... and after forming the product and a minimal realisation
+        mu = len(m.controls)
+        if mu + len(cols):
+            Ge = ct.ss(A, B[:, list(m.controls) + cols],
+                       np.vstack([C, np.zeros((mu, A.shape[0]))]),
+                       np.vstack([D[:, list(m.controls) + cols],
+                                  np.hstack([np.eye(mu), np.zeros((mu, len(cols)))])]))
+            Rud = ct.series(Ge, Qs[i].sys)
+            Ar, Br, Cr, Dr = minreal(Rud.A, Rud.B, Rud.C, Rud.D, tol=1e-7)
+            gq, ge = hinfnorm(Qs[i].sys), hinfnorm(Ge)
+            gr = hinfnorm(ct.ss(Ar, Br, Cr, Dr)) if Ar.shape[0] else np.abs(Dr).max()
+            assert gr <= 1e-8 * gq * ge
+        # structure matrix equals the requested row
+        np.testing.assert_array_equal(fditspec(Rs[i]).astype(int)[0], row)
+        np.testing.assert_array_equal(infos[i].S.astype(int)[0], row)
+        # least order equals the smallest left Kronecker index (ab08nd oracle)
+        lo, kronl = _oracle_least_order(m, dec)
+        assert infos[i].order == lo == least[i]
+        assert orders[i] == sum(kronl) and rd[i] == len(kronl)
+        assert sorted(infos[i].degs) == kronl
+        # stable, with the requested poles
+        if infos[i].order:
+            k = infos[i].order
+            np.testing.assert_allclose(np.sort(np.linalg.eigvals(Qs[i].sys.A).real),
+                                       np.sort(POLES[:k]), rtol=1e-6)
+    return m, S, rd, [i.order for i in infos], [fditspec(R).astype(int) for R in Rs]
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**31 - 1))
+def test_random_plants(seed):
+    _check_plant(seed)
+
+
+@pytest.mark.slow
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**31 - 1))
+def test_random_plants_many(seed):
+    _check_plant(seed)
+
+
+def _transformed(m, rng):
+    A, B, C, D = m.matrices()
+    n, p = A.shape[0], C.shape[0]
+    # a moderately conditioned dense transformation (cond <= ~30) composed with an
+    # arbitrary diagonal state scaling, and input/output scalings over 6 decades
+    Tq = np.linalg.qr(rng.standard_normal((n, n)))[0] @ np.diag(10.0 ** rng.uniform(-0.75, 0.75, n))
+    T = Tq @ np.diag(10.0 ** rng.uniform(-3, 3, n))
+    Ti = np.linalg.inv(T)
+    su = 10.0 ** rng.uniform(-3, 3, B.shape[1])
+    sy = 10.0 ** rng.uniform(-3, 3, p)
+    A2 = Ti @ A @ T
+    B2 = Ti @ B * su
+    C2 = (sy[:, None] * C) @ T
+    D2 = sy[:, None] * D * su
+    G = ct.ss(A2, B2, C2, D2)
+    return fdimodset(G, controls=m.controls, disturbances=m.disturbances, faults=m.faults,
+                     noise=m.noise, aux=m.aux)
+
+
+def _invariance(seed):
+    res = _check_plant(seed)
+    if res is None:
+        return
+    m, S, rd, orders, structs = res
+    rng = np.random.default_rng(seed + 1)
+    m2 = _transformed(m, rng)
+    rd2, _, _ = fdichkspec(m2, S)
+    Qs, Rs, infos = efdisyn(m2, S, poles=POLES)
+    assert rd2.tolist() == rd.tolist()
+    assert [i.order for i in infos] == orders
+    for R, s0 in zip(Rs, structs, strict=True):
+        np.testing.assert_array_equal(fditspec(R).astype(int), s0)
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**31 - 1))
+def test_invariance_under_state_transformation_and_io_scaling(seed):
+    _invariance(seed)
+
+
+@pytest.mark.slow
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**31 - 1))
+def test_invariance_many(seed):
+    _invariance(seed)
