@@ -143,7 +143,7 @@ def _pole_list(eta: int, poles, sdeg, dt) -> list[complex]:
     if len(out) < eta:
         if sdeg is None:
             reals = [p.real for p in pl if p.imag == 0]
-            fill = reals[-1] if reals else fill
+            fill = reals[-1] if reals else pl[0].real
         out = out + [fill] * (eta - len(out))
     return out
 
@@ -635,7 +635,12 @@ def _make_objects(model: FDIModel, Qm, Rm, k: int):
 
 
 def _run(model, dec_f, det_f, k, opts):
+    from tvcfdi.lti.nullspace import observable_pair
+
     from .analysis import fdisspec, fditspec
+
+    if opts["poles"] is not None:
+        observable_pair(list(np.atleast_1d(opts["poles"])))  # validates conjugate pairs
 
     tol = TolerancePolicy(atol=opts["atol"], rtol=opts["rtol"], fd_tol=opts["fd_tol"])
     pr = _prepare(model)
