@@ -149,3 +149,17 @@ def test_glnull_on_transfer_function_route():
     w = _basis_eval(ln, 1.0j)[:, A.shape[0]:]
     g = np.array([(1j + 1) / (1j - 2), (1j + 2) / (1j - 3)])
     assert abs(w @ g) <= 1e-12 * np.linalg.norm(w)
+
+
+def test_glnull_descriptor_improper_plant():
+    # G(s) = [s; 1] realised with a nilpotent E: the proper basis is [1, -s]/(s - a)
+    E = np.array([[0.0, 1.0], [0.0, 0.0]])
+    A, B, C, D = np.eye(2), np.array([[0.0], [1.0]]), -np.eye(2), np.zeros((2, 1))
+    ln = glnull(A, B, C, D, E=E)
+    assert ln.degrees == [1]
+    Al, Bl, Cl, Dl = ln.standard()
+    for s in (0.5j, 2.0, -1.3 + 0.2j):
+        w = Dl + Cl @ np.linalg.solve(s * np.eye(Al.shape[0]) - Al, Bl)
+        S = np.block([[A - s * E, B], [C, D]])
+        assert np.linalg.norm(w @ S) <= 1e-12 * np.linalg.norm(S) * np.linalg.norm(w)
+        assert w[0, 3] / w[0, 2] == pytest.approx(-s)

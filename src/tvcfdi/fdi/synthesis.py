@@ -137,7 +137,7 @@ def _pole_list(eta: int, poles, sdeg, dt) -> list[complex]:
     out = pl[:eta]
     if out and abs(out[-1].imag) > 0 and len(out) == eta:
         # keep conjugate pairs intact: count unmatched complex values
-        unmatched = [p for p in out if p.imag > 0 and np.conj(p) not in out]
+        unmatched = [p for p in out if p.imag != 0 and np.conj(p) not in out]
         if unmatched:
             out = out[:-1]
     if len(out) < eta:
