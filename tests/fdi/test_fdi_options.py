@@ -58,10 +58,24 @@ def test_full_basis_filter_is_stabilised(tvc):
     np.testing.assert_allclose(np.linalg.eigvals(Q1.sys.A).real, -5.0, rtol=1e-6)
 
 
-def test_rdim_two(tvc):
+def test_rdim_two_uses_the_two_smallest_degrees(tvc):
     Q, R, info = efdsyn(tvc, rdim=2, poles=[-10], fd_freq=0)
     assert Q.sys.noutputs == 2
-    assert info.S.all()
+    # left minimal indices [0, 1, 1]: a static row plus a first-order row
+    assert info.order == 1
+    assert info.S.any(axis=0).all()
+    assert decoupling_error(tvc, Q, tvc.disturbances, LAMS) < 1e-8
+    # the two residuals are rationally independent
+    assert np.linalg.matrix_rank(eval_sys(Q.sys, 3j)) == 2
+
+
+def test_simple_basis(tvc):
+    Q, R, info = efdsyn(tvc, minimal=False, simple=True, poles=[-10], fd_freq=0)
+    assert Q.sys.noutputs == 3
+    assert info.order == sum(info.degs) == 2
+    assert np.linalg.matrix_rank(eval_sys(Q.sys, 3j)) == 3
+    np.testing.assert_allclose(np.linalg.eigvals(Q.sys.A).real, -10.0, rtol=1e-6)
+    assert decoupling_error(tvc, Q, tvc.disturbances, LAMS) < 1e-8
     with pytest.raises(FDISynthesisError, match="rdim=4 exceeds"):
         efdsyn(tvc, rdim=4)
 

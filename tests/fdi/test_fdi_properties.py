@@ -158,3 +158,23 @@ def test_invariance_under_state_transformation_and_io_scaling(seed):
 @given(st.integers(0, 2**31 - 1))
 def test_invariance_many(seed):
     _invariance(seed)
+
+
+def _check_rdim2(seed):
+    rng, m = _plant(seed)
+    S, rd, _, _ = _feasible_rows(rng, m)
+    for row, r in zip(S, rd, strict=True):
+        if r < 2:
+            continue
+        Qs, Rs, infos = efdisyn(m, [row], rdim=2, poles=POLES)
+        dec = [j for j in range(len(row)) if row[j] == 0]
+        _, kronl = _oracle_least_order(m, dec)
+        assert infos[0].order == sum(kronl[:2])
+        assert Qs[0].sys.noutputs == 2
+        np.testing.assert_array_equal(infos[0].S.any(axis=0).astype(int), row)
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**31 - 1))
+def test_rdim2_order_is_sum_of_two_smallest_indices(seed):
+    _check_rdim2(seed)

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 
 import control as ct
 import numpy as np
+import scipy.linalg as sla
 
 from tvcfdi.lti.nullspace import pole_nullspace
 from tvcfdi.lti.pencil import glnull, pencil_rank
@@ -308,6 +309,7 @@ def _design(
     fd_tol,
     fd_gain_tol,
     tol: TolerancePolicy,
+    simple=False,
 ):
     n = pr.n
     dec = pr.idd + [pr.ifa[j] for j in dec_f]
@@ -338,6 +340,11 @@ def _design(
         cand = sorted(set(degs))
         cand = [e for e in cand if sum(d <= e for d in degs) >= rdim_]
         result = None
+        if rdim_ > 1:
+            seq = _sequential(M0, N0, degs, rdim_, poles, sdeg, smarg, pr.dt, Fn, det_f, lams,
+                              tol, fd_gain_tol)
+            if seq is not None:
+                cand = []  # done
         for eta in cand:
             pl = _pole_list(eta, poles, sdeg, pr.dt)
             _check_poles(pl, smarg, pr.dt)
@@ -349,17 +356,33 @@ def _design(
             if res is not None:
                 result = (eta, sol, res)
                 break
-        if result is None:
+        if rdim_ > 1 and seq is not None:
+            AQ, Bw, CQ, Dw, h = seq
+            tcond = 1.0
+        else:
+            if result is None:
+                _explain_infeasible(pr, dec, det_f, freqs, lams, fnames, tol, M0, N0, degs,
+                                    poles, sdeg, smarg, Fn, fd_tol, fd_gain_tol)
+            eta, sol, h = result
+            L, c = sol.L, sol.c
+            W = np.einsum("kq,qer->ker", h, sol.betas)  # rdim x eta x r
+            Dw = h @ sol.deltas  # rdim x r
+            AQ = np.kron(np.eye(rdim_), L)
+            CQ = np.kron(np.eye(rdim_), c)
+            Bw = W.reshape(rdim_ * eta, W.shape[2])
+            tcond = float(np.linalg.cond(h)) if h.size else 1.0
+    elif simple:
+        nv = len(degs)
+        rdim_ = nv if rdim is None else int(rdim)
+        if rdim_ > nv:
+            raise FDISynthesisError(f"rdim={rdim_} exceeds the nullspace dimension {nv}")
+        seq = _sequential(M0, N0, degs, rdim_, poles, sdeg, smarg, pr.dt, Fn, det_f, lams,
+                          tol, fd_gain_tol)
+        if seq is None:
             _explain_infeasible(pr, dec, det_f, freqs, lams, fnames, tol, M0, N0, degs, poles,
                                 sdeg, smarg, Fn, fd_tol, fd_gain_tol)
-        eta, sol, h = result
-        L, c = sol.L, sol.c
-        W = np.einsum("kq,qer->ker", h, sol.betas)  # rdim x eta x r
-        Dw = h @ sol.deltas  # rdim x r
-        AQ = np.kron(np.eye(rdim_), L)
-        CQ = np.kron(np.eye(rdim_), c)
-        Bw = W.reshape(rdim_ * eta, W.shape[2])
-        tcond = float(np.linalg.cond(h)) if h.size else 1.0
+        AQ, Bw, CQ, Dw, h = seq
+        tcond = 1.0
     else:
         ln = glnull(M0[:n, :n], M0[:n, n:], M0[n:, :n], M0[n:, n:], tol=tol)
         Aq, Bq, Cq, Dq = ln.standard()
@@ -402,6 +425,92 @@ def _design(
     Aq_m, Bq_m, Cq_m, Dq_m = minreal(AQ, BQ, CQ, DQ)
     Ar_m, Br_m, Cr_m, Dr_m = minreal(AQ, BR, CQ, DR)
     return (Aq_m, Bq_m, Cq_m, Dq_m), (Ar_m, Br_m, Cr_m, Dr_m), degs, h, tcond
+
+
+def _sequential(M0, N0, degs, rdim, poles, sdeg, smarg, dt, Fn, det_f, lams, tol, fd_gain_tol):
+    """``rdim`` rationally independent rows of the least degrees (a simple basis).
+
+    Row ``k`` is taken from the solution space of the ``k``-th smallest left
+    minimal index, with its own poles (the first ``eta_k`` of the pole list), so
+    the vector filter has order ``sum_k eta_k``. Returns
+    ``(A, B, C, D, h)`` on the pencil-row coordinates, or None.
+    """
+    sd = sorted(degs)[:rdim]
+    sols, flags, Rvs = {}, {}, {}
+    for e in sorted(set(sd)):
+        pl = _pole_list(e, poles, sdeg, dt)
+        _check_poles(pl, smarg, dt)
+        sol = pole_nullspace(M0, N0, pl, tol)
+        sols[e] = sol
+        flags[e] = detect_flags(M0, N0, pl, Fn, det_f, lams, tol, base_dim=sol.dim)
+        Rvs[e] = np.concatenate([sol.betas @ Fn, sol.deltas[:, None, :] @ Fn], axis=1)
+    pts = (0.37 + 1.0j, -0.11 + 2.9j, 1.7 + 0.3j)
+
+    def row_eval(row, lam):
+        L, c, beta, delta = row
+        if L.shape[0] == 0:
+            return delta.astype(complex)
+        return (c @ np.linalg.solve(lam * np.eye(L.shape[0]) - L, beta)).ravel() + delta
+
+    rng = np.random.default_rng(20170101)
+    for _ in range(12):
+        rows, hs = [], []
+        for e in sd:
+            sol = sols[e]
+            added = False
+            for _ in range(8):
+                h = rng.standard_normal(sol.dim)
+                h /= np.linalg.norm(h)
+                row = (sol.L, sol.c, np.tensordot(h, sol.betas, axes=1), h @ sol.deltas)
+                cand = rows + [row]
+                rk = max(np.linalg.matrix_rank(np.array([row_eval(r, lam) for r in cand]))
+                         for lam in pts)
+                if rk == len(cand):
+                    rows, added = cand, True
+                    hs.append(h)
+                    break
+            if not added:
+                break
+        if len(rows) < rdim:
+            continue
+        good = True
+        for a, j in enumerate(det_f):
+            seen = False
+            for (L, c, _beta, _delta), e, h in zip(rows, sd, hs, strict=True):
+                weak, strong = flags[e]
+                if not (weak[a] and strong[a].all()):
+                    continue
+                G = Rvs[e][:, :, j]
+                v = h @ G
+                if np.linalg.norm(v) < 1e-3 * np.linalg.norm(G):
+                    continue
+                peak = _entry_hinf(L, c, v)
+                if all(abs(_phi(L, c, lam) @ v) >= fd_gain_tol * peak for lam in lams):
+                    seen = True
+                    break
+            if not seen:
+                good = False
+                break
+        if not good:
+            continue
+        A = sla.block_diag(*[r[0] for r in rows]) if sum(r[0].shape[0] for r in rows) else (
+            np.zeros((0, 0)))
+        nst = A.shape[0]
+        C = np.zeros((rdim, nst))
+        B = np.zeros((nst, Fn.shape[0]))
+        D = np.zeros((rdim, Fn.shape[0]))
+        pos = 0
+        for k, (L, c, beta, delta) in enumerate(rows):
+            e = L.shape[0]
+            C[k, pos : pos + e] = c
+            B[pos : pos + e] = beta
+            D[k] = delta
+            pos += e
+        hd = np.empty(rdim, dtype=object)
+        for k, h in enumerate(hs):
+            hd[k] = h
+        return A, B, C, D, hd
+    return None
 
 
 def _hinf_entry(A, b, c, d, dt) -> float:
@@ -647,6 +756,7 @@ def _run(model, dec_f, det_f, k, opts):
     Qm, Rm, degs, h, tcond = _design(
         pr, dec_f, det_f, sdeg=opts["sdeg"], smarg=opts["smarg"], poles=opts["poles"],
         rdim=opts["rdim"], nullspace=opts["nullspace"], minimal=opts["minimal"],
+        simple=opts["simple"],
         fd_freq=opts["fd_freq"], fd_tol=opts["fd_tol"], fd_gain_tol=opts["fd_gain_tol"], tol=tol,
     )
     _check_decoupling(model, Qm, [model.faults[j] for j in dec_f])
@@ -722,8 +832,10 @@ def efdsyn(
         ``False``: nullspace of ``Gd`` applied to the observer-based start
         ``[I, -Gu]``. Both give the same filter class.
     simple : bool
-        Accepted for API compatibility; least-order filters are always single
-        combinations (no separate simple-basis output).
+        With ``minimal=False``: return a *simple* basis, ``rdim`` (default all)
+        rationally independent rows of the smallest left minimal indices, each
+        with its own realisation, so the order is the sum of their degrees.
+        (With ``minimal=True`` and ``rdim > 1`` the same construction is used.)
     minimal : bool
         Least-order synthesis (default); ``False`` returns combinations of the
         full proper basis, stabilised by a left coprime factorisation.
