@@ -15,7 +15,7 @@ from fdi_systems import decoupling_error, stable_rss
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tvcfdi.fdi import efdisyn, fdichkspec, fdimodset, fditspec
+from tvcfdi.fdi import efdisyn, fdichkspec, fdigenspec, fdimodset, fdisspec, fditspec
 from tvcfdi.lti import ab08nd_kronecker, hinfnorm, minreal
 
 POLES = [-1.0, -2.0, -3.0, -4.0, -5.0, -6.0]
@@ -178,3 +178,56 @@ def _check_rdim2(seed):
 @given(st.integers(0, 2**31 - 1))
 def test_rdim2_order_is_sum_of_two_smallest_indices(seed):
     _check_rdim2(seed)
+
+
+def _rank_oracle_genspec(m):
+    """Weak achievable signatures from ab08nd normal ranks (Eq. 24 per decoupled set)."""
+    import itertools
+
+    A, B, C, D = m.matrices()
+    n, p = A.shape[0], C.shape[0]
+    mf = len(m.faults)
+
+    def rank(cols):
+        Bx = np.hstack([B[:, cols], np.zeros((n, 1))])
+        Dx = np.hstack([D[:, cols], np.zeros((p, 1))])
+        return ab08nd_kronecker(A, Bx, C, Dx)[2]
+
+    sigs = set()
+    for r in range(mf):
+        for Z in itertools.combinations(range(mf), r):
+            base = list(m.disturbances) + [m.faults[j] for j in Z]
+            r0 = rank(base)
+            sig = tuple(int(j not in Z and rank(base + [m.faults[j]]) > r0) for j in range(mf))
+            if any(sig):
+                sigs.add(sig)
+    return sigs
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**31 - 1))
+def test_fdigenspec_matches_rank_oracle(seed):
+    _, m = _plant(seed)
+    got = {tuple(r) for r in fdigenspec(m).tolist()}
+    assert got == _rank_oracle_genspec(m)
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**31 - 1), st.floats(0.1, 5.0))
+def test_strong_structure_at_frequencies(seed, w):
+    rng, m = _plant(seed)
+    freqs = [0.0, w]
+    mf = len(m.faults)
+    cand = rng.integers(0, 2, size=(6, mf))
+    cand = cand[cand.any(axis=1)]
+    if cand.shape[0] == 0:
+        return
+    rd, _, least = fdichkspec(m, cand, fd_freq=freqs, poles=POLES)
+    S = cand[rd > 0]
+    if S.shape[0] == 0:
+        return
+    Qs, Rs, infos = efdisyn(m, S, poles=POLES, fd_freq=freqs)
+    for R, row, info, lo in zip(Rs, S, infos, least[rd > 0], strict=True):
+        for f in freqs:
+            np.testing.assert_array_equal(fdisspec(R, f).astype(int)[0], row)
+        assert info.order == lo

@@ -66,6 +66,33 @@ def test_as_ss_minimal_and_balance():
     assert Ar.shape == (1, 1)
 
 
+MODULES = [
+    "tvcfdi.lti.tolerance",
+    "tvcfdi.lti.pencil",
+    "tvcfdi.lti.nullspace",
+    "tvcfdi.lti.ss",
+    "tvcfdi.fdi.model",
+    "tvcfdi.fdi.synthesis",
+    "tvcfdi.fdi.analysis",
+]
+
+
+@pytest.mark.parametrize("modname", MODULES)
+def test_every_public_function_and_class_has_an_example(modname):
+    import inspect
+
+    mod = importlib.import_module(modname)
+    missing = [
+        name
+        for name, obj in vars(mod).items()
+        if not name.startswith("_")
+        and getattr(obj, "__module__", None) == modname
+        and (inspect.isfunction(obj) or inspect.isclass(obj))
+        and ">>>" not in (obj.__doc__ or "")
+    ]
+    assert missing == []
+
+
 @pytest.mark.parametrize(
     "modname",
     [

@@ -16,6 +16,7 @@ import itertools
 import control as ct
 import numpy as np
 
+from tvcfdi.lti.nullspace import pole_nullspace
 from tvcfdi.lti.ss import eval_ss, freq_point, hinfnorm, minreal
 from tvcfdi.lti.tolerance import TolerancePolicy
 
@@ -24,7 +25,9 @@ from .synthesis import (
     FDIFilterIF,
     _basis_degrees,
     _pencils,
+    _pole_list,
     _prepare,
+    _select,
     _unit_cols,
     detect_flags,
 )
@@ -160,19 +163,38 @@ def _space_info(pr, dec_f, eta_poles, tol, fd_freq):
     return degs, (M0, N0, tin)
 
 
-def _detectable_faults(pr, pen, eta, tol, fd_freq, fd_tol, fd_gain_tol):
-    """Per fault: weakly / strongly detectable by some filter of degree ``eta``."""
+def _detectable_faults(pr, pen, eta, tol, fd_freq, fd_tol, fd_gain_tol, poles=None, sdeg=None,
+                       joint=None):
+    """Per fault: detectable by some filter of degree ``eta`` (weak, or strong at ``fd_freq``).
+
+    Weak and strong *existence* are rank decisions (:func:`detect_flags`); for
+    strong detection a combination must moreover reach
+    ``|R_fj(lam)| >= fd_gain_tol ||R_fj||_inf`` with the filter poles the
+    synthesis would use (``poles``/``sdeg``), exactly as in ``efdsyn``. With
+    ``joint`` (a list of faults) the result is a single bool: one filter
+    detects all of them.
+    """
     M0, N0, tin = pen
-    disc = not (pr.dt is None or pr.dt == 0)
-    pl = [0.5 if disc else -1.0] * eta
+    pl = _pole_list(eta, poles, sdeg, pr.dt)
     Fn = _unit_cols(tin(pr.B[:, pr.ifa], pr.D[:, pr.ifa]))
     lams = [freq_point(w, pr.dt) for w in ([] if fd_freq is None else np.atleast_1d(fd_freq))]
-    weak, strong = detect_flags(M0, N0, pl, Fn, list(range(len(pr.ifa))), lams, tol)
-    return weak & strong.all(axis=1)
+    faults = list(range(len(pr.ifa))) if joint is None else list(joint)
+    sol = pole_nullspace(M0, N0, pl, tol)
+    weak, strong = detect_flags(M0, N0, pl, Fn, faults, lams, tol, base_dim=sol.dim)
+    det = weak & strong.all(axis=1)
+    if joint is not None:
+        if not det.all():
+            return False
+        return not lams or _select(sol, Fn, faults, lams, 1, fd_tol, fd_gain_tol,
+                                   first=True) is not None
+    if lams:
+        for j in np.nonzero(det)[0]:
+            det[j] = _select(sol, Fn, [j], lams, 1, fd_tol, fd_gain_tol, first=True) is not None
+    return det
 
 
 def fdigenspec(sysf: FDIModel, *, fd_freq=None, fd_tol=1e-4, fd_gain_tol=1e-2, atol=0.0,
-               rtol=None) -> np.ndarray:
+               rtol=None, poles=None, sdeg=None) -> np.ndarray:
     """All achievable fault signatures (weak, or strong at ``fd_freq``).
 
     For every subset ``Z`` of faults the nullspace of ``[[Gu, Gd, Gf_Z], [I, 0, 0]]``
@@ -202,7 +224,8 @@ def fdigenspec(sysf: FDIModel, *, fd_freq=None, fd_tol=1e-4, fd_gain_tol=1e-2, a
             degs, pen = _space_info(pr, list(Z), None, tol, fd_freq)
             if not degs:
                 continue
-            det = _detectable_faults(pr, pen, max(degs), tol, fd_freq, fd_tol, fd_gain_tol)
+            det = _detectable_faults(pr, pen, max(degs), tol, fd_freq, fd_tol, fd_gain_tol,
+                                     poles, sdeg)
             det[list(Z)] = False
             if det.any():
                 sigs.add(tuple(int(x) for x in det))
@@ -211,7 +234,7 @@ def fdigenspec(sysf: FDIModel, *, fd_freq=None, fd_tol=1e-4, fd_gain_tol=1e-2, a
 
 
 def fdichkspec(sysf: FDIModel, SFDI, *, minimal=True, fd_freq=None, fd_tol=1e-4,
-               fd_gain_tol=1e-2, atol=0.0, rtol=None):
+               fd_gain_tol=1e-2, atol=0.0, rtol=None, poles=None, sdeg=None):
     """Check the feasibility of each row of a structure matrix.
 
     Returns
@@ -249,17 +272,18 @@ def fdichkspec(sysf: FDIModel, SFDI, *, minimal=True, fd_freq=None, fd_tol=1e-4,
         degs, pen = _space_info(pr, dec, None, tol, fd_freq)
         if not degs or not det_idx:
             continue
-        det = _detectable_faults(pr, pen, max(degs), tol, fd_freq, fd_tol, fd_gain_tol)
-        if not det[det_idx].all():
+        lo = -1
+        for eta in sorted(set(degs)):
+            if _detectable_faults(pr, pen, eta, tol, fd_freq, fd_tol, fd_gain_tol, poles, sdeg,
+                                  joint=det_idx):
+                lo = eta
+                break
+        if lo < 0:
             continue
         rd[i] = len(degs)
         orders[i] = int(sum(degs))
         if minimal:
-            for eta in sorted(set(degs)):
-                d2 = _detectable_faults(pr, pen, eta, tol, fd_freq, fd_tol, fd_gain_tol)
-                if d2[det_idx].all():
-                    least[i] = eta
-                    break
+            least[i] = lo
     return rd, orders, least
 
 
@@ -318,7 +342,7 @@ def is_fault_detectable(sysf: FDIModel, *, fd_tol=1e-4, atol=0.0, rtol=None) -> 
 
 
 def is_strongly_detectable(sysf: FDIModel, freqs=0.0, *, fd_tol=1e-4, fd_gain_tol=1e-2,
-                           atol=0.0, rtol=None) -> bool:
+                           atol=0.0, rtol=None, poles=None, sdeg=None) -> bool:
     """Strong complete detectability on the frequency set ``freqs`` (Eqs. 25-26).
 
     True when every fault can be detected by some filter with a nonzero gain
@@ -337,7 +361,7 @@ def is_strongly_detectable(sysf: FDIModel, freqs=0.0, *, fd_tol=1e-4, fd_gain_to
     degs, pen = _space_info(pr, [], None, tol, freqs)
     if not degs:
         return False
-    det = _detectable_faults(pr, pen, max(degs), tol, freqs, fd_tol, fd_gain_tol)
+    det = _detectable_faults(pr, pen, max(degs), tol, freqs, fd_tol, fd_gain_tol, poles, sdeg)
     return bool(det.all())
 
 

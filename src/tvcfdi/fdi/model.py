@@ -21,6 +21,13 @@ class FDIModel:
         Realisation with inputs ordered ``[u d f w aux]`` and the plant outputs.
     controls, disturbances, faults, noise, aux : list of int
         Column indices of each group in ``sys`` inputs.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> m = fdimodset(ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]]), controls=[0], faults_sen=[0])
+    >>> m.fault_names, m.output_names
+    (['f_y[0]'], ['y[0]'])
     """
 
     sys: ct.StateSpace

@@ -37,7 +37,13 @@ from .model import FDIModel
 
 
 class FDISynthesisError(ValueError):
-    """Raised when an FDI synthesis problem is infeasible (or a check fails)."""
+    """Raised when an FDI synthesis problem is infeasible (or a check fails).
+
+    Examples
+    --------
+    >>> issubclass(FDISynthesisError, ValueError)
+    True
+    """
 
 
 @dataclass
@@ -50,6 +56,12 @@ class FDIFilter:
         Filter with inputs ``[y; u]`` (plant output names, then control names).
     outputs_y, inputs_u : list of str
         Names of the measured outputs and control inputs used.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> FDIFilter(ct.ss([], [], [], [[1.0, -1.0]])).order
+    0
     """
 
     sys: ct.StateSpace
@@ -67,6 +79,14 @@ class FDIFilterIF:
     """Internal form ``r = R(s) [f; w; aux]`` of a residual generator.
 
     ``faults``, ``noise`` and ``aux`` index the inputs of ``sys``.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> R = FDIFilterIF(ct.ss([], [], [], [[1.0, 0.5]], inputs=["f1", "w"]), faults=[0],
+    ...                 noise=[1])
+    >>> R.fault_names
+    ['f1']
     """
 
     sys: ct.StateSpace
@@ -106,6 +126,12 @@ class SynthesisInfo:
         Order of the returned (minimal) filter.
     poles : ndarray
         Filter poles.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> SynthesisInfo([0], 1.0, np.ones((1, 1), bool), np.ones((1, 1)), 0, np.zeros(0)).order
+    0
     """
 
     degs: list[int]
@@ -527,6 +553,17 @@ def detect_flags(M0, N0, pl, Fn, faults, lams, tol: TolerancePolicy, base_dim=No
     ``R_fj == 0`` lowers the solution-space dimension; ``strong[j, k]``: adding
     ``R_fj(lam_k) = 0`` lowers it. All decisions are SVD ranks of the same
     linear system under the tolerance policy.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> # pencil of y = [x; x], x' = -x + d: the row [1, -1] sees a sensor fault on y1
+    >>> M0 = np.array([[-1.0, 1.0], [1.0, 0.0], [1.0, 0.0]])
+    >>> N0 = np.array([[1.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    >>> Fn = np.array([[0.0], [1.0], [0.0]])
+    >>> weak, strong = detect_flags(M0, N0, [], Fn, [0], [0.0], TolerancePolicy())
+    >>> bool(weak[0]), bool(strong[0, 0])
+    (True, True)
     """
     from tvcfdi.lti.nullspace import fault_constraints, observable_pair
 
@@ -549,7 +586,7 @@ def detect_flags(M0, N0, pl, Fn, faults, lams, tol: TolerancePolicy, base_dim=No
     return weak, strong
 
 
-def _select(sol, Fn, det_f, lams, rdim, fd_tol, fd_gain_tol):
+def _select(sol, Fn, det_f, lams, rdim, fd_tol, fd_gain_tol, first=False):
     """Choose ``h`` (rdim x q) on the solution space; None if no trial passes.
 
     Feasibility has been established by :func:`detect_flags`; here a
@@ -601,6 +638,8 @@ def _select(sol, Fn, det_f, lams, rdim, fd_tol, fd_gain_tol):
             ok = r >= rdim
         if ok and score > best_score:
             best, best_score = h, score
+            if first:
+                break
     del eta
     return best
 

@@ -86,6 +86,13 @@ class PoleNullspace:
     """Solution space of the pole-constrained nullspace equations.
 
     Each solution ``i`` is ``w_i(s) = c (sI - L)^{-1} betas[i] + deltas[i]``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> sol = pole_nullspace(np.zeros((2, 1)), np.zeros((2, 1)), [])  # everything annihilates
+    >>> sol.dim
+    2
     """
 
     L: np.ndarray

@@ -89,6 +89,12 @@ class RightPart:
     """Proper right nullspace data of a pencil ``M - sN``.
 
     The right nullspace is ``Z(s) = Vr @ [I_k; (s Er - Ar)^{-1} Br]``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> pencil_right_part(np.array([[1.0, 0.0]]), np.array([[0.0, 1.0]])).Br.shape
+    (1, 1)
     """
 
     Ar: np.ndarray
@@ -163,6 +169,13 @@ class LeftNullspace:
     columns ``n:`` the output rows of the pencil. ``degrees`` are the left
     Kronecker (minimal) indices, one per basis row, in increasing order of the
     staircase; ``n`` is the state dimension of the original pencil.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> ln = glnull(np.diag([-1.0, -2.0]), np.ones((2, 1)), np.eye(2), np.zeros((2, 1)))
+    >>> ln.nvec, ln.n
+    (1, 2)
     """
 
     Al: np.ndarray
