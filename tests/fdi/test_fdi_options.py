@@ -83,6 +83,8 @@ def test_simple_basis(tvc):
 def test_smarg_and_pole_validation(tvc):
     with pytest.raises(FDISynthesisError, match="stability margin"):
         efdsyn(tvc, poles=[-1.0], smarg=-2.0)
+    with pytest.raises(FDISynthesisError, match="not stable"):
+        efdsyn(tvc, poles=[0.5])
     with pytest.raises(ValueError, match="conjugate"):
         efdsyn(tvc, poles=[-1.0 + 1j, -3.0])
     Q, _, info = efdsyn(tvc, poles=[-2 + 1j, -2 - 1j], rdim=1)
@@ -129,6 +131,19 @@ def test_fdimodset_groups_names_and_errors():
     assert m2.sys.nstates == 3
     with pytest.raises(FDISynthesisError, match="no fault inputs"):
         efdsyn(m2)
+
+
+def test_static_plant():
+    G = ct.ss(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((3, 0)),
+              np.array([[1.0, 1.0], [1.0, 2.0], [1.0, 3.0]]))
+    m = fdimodset(G, controls=[0], disturbances=[1], faults_sen=[0, 1, 2])
+    Q, R, info = efdsyn(m, fd_freq=0.0)
+    assert info.order == 0 and info.degs == [0, 0] and info.S.all()
+    Dq = np.asarray(Q.sys.D)
+    # exact decoupling: Q_y Gd = 0 and Q_u = -Q_y Gu
+    assert abs(Dq[0, :3] @ [1.0, 2.0, 3.0]) < 1e-12 * np.abs(Dq).max()
+    assert abs(Dq[0, :3].sum() + Dq[0, 3]) < 1e-12 * np.abs(Dq).max()
+    assert fdichkspec(m, [[1, 0, 0], [1, 1, 0]])[0].tolist() == [0, 1]
 
 
 def test_noise_and_aux_channels_in_internal_form():

@@ -165,7 +165,7 @@ def fdimodset(
     mu, md, mf = len(iu), len(idd), len(ifa) + len(isen)
     mw, ma = len(iw), len(iaux)
     sysn = ct.ss(
-        A, Bn.reshape(n, -1), C.reshape(p, n), Dn, s.dt,
+        A, Bn.reshape(n, Dn.shape[1]), C.reshape(p, n), Dn, s.dt,
         inputs=uniq, outputs=outl, states=list(s.state_labels),
     )
     off = np.cumsum([0, mu, md, mf, mw])

@@ -30,7 +30,15 @@ import scipy.linalg as sla
 
 from tvcfdi.lti.nullspace import pole_nullspace
 from tvcfdi.lti.pencil import glnull, pencil_rank
-from tvcfdi.lti.ss import balance, eval_ss, freq_point, glcf, hinfnorm, minreal
+from tvcfdi.lti.ss import (
+    balance,
+    controllable_basis,
+    eval_ss,
+    freq_point,
+    glcf,
+    hinfnorm,
+    minreal,
+)
 from tvcfdi.lti.tolerance import TolerancePolicy
 
 from .model import FDIModel
@@ -176,6 +184,10 @@ def _pole_list(eta: int, poles, sdeg, dt) -> list[complex]:
 
 
 def _check_poles(pl, smarg, dt):
+    for p in pl:
+        unstable = abs(p) >= 1.0 if _is_discrete(dt) else p.real >= 0.0
+        if unstable:
+            raise FDISynthesisError(f"requested filter pole {p} is not stable")
     if smarg is None:
         return
     for p in pl:
@@ -654,8 +666,6 @@ def _select_full(Aq, Bq, Cq, Dq, Fn, det_f, lams, rdim, fd_tol, dt):
     for h in trials:
         ok = True
         for j in det_f:
-            from tvcfdi.lti.ss import controllable_basis
-
             n = Aq.shape[0]
             thr = 1e3 * np.finfo(float).eps * max(1.0, np.linalg.norm(np.hstack([Aq, Bq]), 2))
             K = controllable_basis(Aq, RB[:, j:j + 1], thr) if n else np.zeros((0, 0))
@@ -903,7 +913,6 @@ def efdsyn(
     --------
     >>> import control as ct
     >>> from tvcfdi.fdi import fdimodset
-    >>> s = ct.tf("s")
     >>> G = ct.ss(ct.tf([[[1, 1]], [[1, 2]]], [[[1, -2]], [[1, -3]]]))
     >>> m = fdimodset(G, controls=[0], faults=[0], faults_sen=[1])
     >>> Q, R, info = efdsyn(m, sdeg=-3)
