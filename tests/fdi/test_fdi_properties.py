@@ -231,3 +231,28 @@ def test_strong_structure_at_frequencies(seed, w):
         for f in freqs:
             np.testing.assert_array_equal(fdisspec(R, f).astype(int)[0], row)
         assert info.order == lo
+
+
+def _check_full_basis(seed):
+    rng, m = _plant(seed)
+    S, rd, orders, _ = _feasible_rows(rng, m, nrows=2)
+    if S.shape[0] == 0:
+        return
+    for simple in (False, True):
+        Qs, Rs, infos = efdisyn(m, S, minimal=False, simple=simple, poles=POLES)
+        A = m.matrices()[0]
+        ev = np.abs(np.linalg.eigvals(A))
+        lams = [0.2j * ev.min(), 1j * ev.max(), 3j]
+        for Q, R, info, row, r, o in zip(Qs, Rs, infos, S, rd, orders, strict=True):
+            dec = [j for j in range(len(row)) if row[j] == 0]
+            cols = list(m.disturbances) + [m.faults[j] for j in dec]
+            assert decoupling_error(m, Q, cols, lams) <= 1e-8
+            assert Q.sys.noutputs == r and info.order == o
+            np.testing.assert_array_equal(fditspec(R).any(axis=0).astype(int), row)
+            assert np.all(np.linalg.eigvals(Q.sys.A).real < 0)
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**31 - 1))
+def test_full_and_simple_basis_filters(seed):
+    _check_full_basis(seed)
