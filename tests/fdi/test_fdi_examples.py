@@ -10,6 +10,7 @@ from fdi_systems import (
     eval_sys,
     triplex,
     tvc_case1,
+    tvc_case5,
     varga_52,
     varga_54,
 )
@@ -161,3 +162,27 @@ def test_strong_detection_failure_message():
     assert fdisspec(R, 0.0).astype(int).tolist() == [[0]]
     assert fdigenspec(m, fd_freq=0.0).shape == (0, 1)
     assert fdigenspec(m).tolist() == [[1]]
+
+
+def test_tvc_case1_in_other_units_gives_the_same_bank():
+    """Outputs in mrad, mrad/s, micrometre, mA and the input in kV: same orders and structure."""
+    G = tvc_case1()
+    sy = np.diag([1e3, 1e3, 1e6, 1e3])
+    su = np.diag([1e-3, 1.0])  # v_q in kV, d unchanged
+    G2 = ct.ss(G.A, G.B @ np.linalg.inv(su), sy @ G.C, sy @ G.D @ np.linalg.inv(su),
+               inputs=G.input_labels, outputs=G.output_labels)
+    m2 = fdimodset(G2, controls=["v_q"], disturbances=["d"], faults_sen=["omega_m", "y_a", "i_q"])
+    Qs, Rs, infos = efdisyn(m2, np.eye(3), poles=[-10], fd_freq=0)
+    assert [i.order for i in infos] == [1, 0, 1]
+    S = np.vstack([fdisspec(R, 0.0) for R in Rs]).astype(int)
+    np.testing.assert_array_equal(S, np.eye(3, dtype=int))
+    for Q in Qs:
+        assert decoupling_error(m2, Q, m2.disturbances, [1j, 30j, 400j, -3 + 5j]) < 1e-8
+
+
+def test_tvc_case5_signatures():
+    m = fdimodset(tvc_case5(), controls=["v_q"], disturbances=["d"],
+                  faults_sen=["omega_m", "y_a", "i_q", "F_e"])
+    S = fdigenspec(m, fd_freq=0.0, poles=[-10])
+    assert S.shape == (15, 4)  # every nonzero signature: strong isolation (Table 1, #5)
+    assert is_strongly_isolable(m, freqs=[0.0], poles=[-10])

@@ -100,7 +100,7 @@ def _check_plant(seed: int):
     return m, S, rd, [i.order for i in infos], [fditspec(R).astype(int) for R in Rs]
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(0, 2**31 - 1))
 def test_random_plants(seed):
     _check_plant(seed)
@@ -147,7 +147,7 @@ def _invariance(seed):
         np.testing.assert_array_equal(fditspec(R).astype(int), s0)
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(0, 2**31 - 1))
 def test_invariance_under_state_transformation_and_io_scaling(seed):
     _invariance(seed)
