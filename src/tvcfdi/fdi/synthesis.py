@@ -711,9 +711,22 @@ def _explain_infeasible(pr, dec, det_f, freqs, lams, fnames, tol, M0, N0, degs, 
                     f"rank[Gd Gf_j]({w:g}) = rank Gd({w:g})"
                     + ("" if r1 == r0 else f" (pencil ranks {r1} vs {r0})")
                 )
+    # rank tests pass: the gain criterion fails for some fault/frequency
+    sol = pole_nullspace(M0, N0, pl, tol)
+    for j in det_f:
+        for w, lam in zip(freqs, lams, strict=True):
+            if _select(sol, Fn, [j], [lam], 1, fd_tol, fd_gain_tol, first=True) is None:
+                plr = np.real_if_close(np.round(np.asarray(pl), 6)).tolist()
+                raise FDISynthesisError(
+                    f"fault '{fnames[j]}' is not strongly detectable at frequency {w:g} with "
+                    f"fd_gain_tol={fd_gain_tol:g}: |R_fj({w:g})| stays below fd_gain_tol * "
+                    "||R_fj||_inf for the filters of degree <= "
+                    f"{eta} with poles {plr} (the rank test "
+                    "passes; lower fd_gain_tol or change the poles)"
+                )
     raise FDISynthesisError(
         "no filter combination satisfies the detection requirements "
-        f"for faults {[fnames[j] for j in det_f]} (rdim too large for the nullspace?)"
+        f"for faults {[fnames[j] for j in det_f]} jointly (try rdim=1 or fewer faults per row)"
     )
 
 
