@@ -21,42 +21,51 @@ def _normal_rank(A, B, C, D) -> int:
     return int(out[1])
 
 
-def _rank_at_zero(A, B, C, D) -> int:
-    """Rank of G(0) from the system pencil at s = 0: rank [[A, B], [C, D]] - n."""
-    n = A.shape[0]
-    if B.shape[1] == 0:
-        return 0
-    S = np.block([[A, B], [C, D]])
-    scale = 1.0 / np.maximum(np.abs(S).max(axis=1, keepdims=True), 1e-300)
-    S = S * scale  # row equilibration: the TVC entries span 1e-4 .. 1e8
-    s = np.linalg.svd(S, compute_uv=False)
-    return int(np.sum(s > s[0] * 1e-10)) - n
+def _G(A, B, C, D, s):
+    return C @ np.linalg.solve(s * np.eye(A.shape[0]) - A, B) + D
+
+
+# The DC limit of a rational left nullspace basis N(s) of G_d is the limit of the pointwise null
+# space of G_d(eps): at eps = 0 itself the pointwise kernel is larger wherever G_d has a zero at
+# DC (case 2: omega_m = s theta_m), so a plain rank test at s = 0 would be wrong there.
+EPS = 1e-9
+# N(eps) G_f(eps) is O(eps) for a true DC zero and O(k_e / (k_s L_a^2)) = 5e-4 for the weakest
+# true DC gain of these cases (y_a through the soft gimbal in case 3).
+DC_ZERO = 1e-6
 
 
 def _oracle(case: str, disturbance: str = "motor"):
-    """Per-fault flags from rank conditions (Eqs. 24-28) computed without tvcfdi.fdi."""
+    """Per-fault flags from normal ranks (Eq. 24) and the DC limit of the nullspace, computed
+    without tvcfdi.fdi.
+
+    Outputs are scaled to comparable size (each C row by its largest entry) and each sensor
+    fault is expressed in the scaled unit of its output, so that the tolerances are relative.
+    """
     sys = synthesis_model(load_params(), case=case, disturbance=disturbance)
     A, B, C, D = (np.asarray(x, dtype=float) for x in (sys.A, sys.B, sys.C, sys.D))
+    scale = np.abs(C).max(axis=1)
+    C = C / scale[:, None]
+    D = D.copy()
+    D[:, :2] /= scale[:, None]
     faults = CASES[case].faults
     cols = {name: 2 + j for j, name in enumerate(faults)}
 
-    def ranks(idx):
-        Bi, Di = B[:, idx], D[:, idx]
-        return _normal_rank(A, Bi, C, Di), _rank_at_zero(A, Bi, C, Di)
+    def weak_and_strong(decoupled, j):
+        rank = _normal_rank(A, B[:, decoupled], C, D[:, decoupled])
+        both = [*decoupled, j]
+        weak = _normal_rank(A, B[:, both], C, D[:, both]) > rank
+        U = np.linalg.svd(_G(A, B[:, decoupled], C, D[:, decoupled], EPS))[0]
+        N = U[:, rank:].conj().T
+        g = _G(A, B[:, [j]], C, D[:, [j]], EPS)
+        return weak, weak and np.linalg.norm(N @ g) / np.linalg.norm(g) > DC_ZERO
 
     flags = {}
     for name in faults:
         others = [cols[f] for f in faults if f != name]
-        base, base0 = ranks([1])
-        with_j, with_j0 = ranks([1, cols[name]])
-        iso_base, iso_base0 = ranks([1, *others])
-        iso_j, iso_j0 = ranks([1, *others, cols[name]])
-        flags[name] = {
-            "detectable": with_j > base,
-            "strongly_detectable": with_j0 > base0,
-            "isolable": iso_j > iso_base,
-            "strongly_isolable": iso_j0 > iso_base0,
-        }
+        detectable, strongly_detectable = weak_and_strong([1], cols[name])
+        isolable, strongly_isolable = weak_and_strong([1, *others], cols[name])
+        flags[name] = {"detectable": detectable, "strongly_detectable": strongly_detectable,
+                       "isolable": isolable, "strongly_isolable": strongly_isolable}
     return flags
 
 
@@ -94,6 +103,8 @@ def test_case2_only_the_current_fault_is_isolable(params):
     assert row.complete_detectability
     assert row.per_fault["y_a"]["detectable"] and not row.per_fault["y_a"]["strongly_detectable"]
     assert {f for f, v in row.per_fault.items() if v["isolable"]} == {"i_q"}
+    # strong isolation implies isolation: nothing but f_i_q can be isolated, at DC or not
+    assert {f for f, v in row.per_fault.items() if v["strongly_isolable"]} == {"i_q"}
     assert row.isolability == "weak"
     assert any("strong detectability" in line for line in row.disagreements)
     assert any(line.startswith("isolability") for line in row.disagreements)
@@ -109,6 +120,7 @@ def test_case4_weak_isolability(params):
     row = analyze_case(params, "case4")
     assert row.complete_detectability and row.isolability == "weak"
     assert {f for f, v in row.per_fault.items() if v["isolable"]} == {"i_q"}
+    assert {f for f, v in row.per_fault.items() if v["strongly_isolable"]} == {"i_q"}
 
 
 def test_case5_strong_isolation_again(params):
