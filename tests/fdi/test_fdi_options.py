@@ -53,9 +53,12 @@ def test_full_basis_filter_is_stabilised(tvc):
     np.testing.assert_allclose(np.sort(np.linalg.eigvals(Q.sys.A).real), [-20, -10], rtol=1e-8)
     assert decoupling_error(tvc, Q, tvc.disturbances, LAMS) < 1e-8
     assert info.S.any(axis=0).all()
+    # without `poles`: only basis poles with Re >= smarg (default sdeg) are moved to sdeg
     Q1, _, info1 = efdsyn(tvc, minimal=False, rdim=1, sdeg=-5, fd_freq=0)
     assert Q1.sys.noutputs == 1
-    np.testing.assert_allclose(np.linalg.eigvals(Q1.sys.A).real, -5.0, rtol=1e-6)
+    assert np.all(np.linalg.eigvals(Q1.sys.A).real <= -5.0 * (1 - 1e-6))
+    Q2, _, _ = efdsyn(tvc, minimal=False, rdim=1, sdeg=-5, smarg=-1000.0, fd_freq=0)
+    np.testing.assert_allclose(np.linalg.eigvals(Q2.sys.A).real, -5.0, rtol=1e-6)
 
 
 def test_rdim_two_uses_the_two_smallest_degrees(tvc):

@@ -304,12 +304,10 @@ def _pencils(pr: _Prep, dec: list[int], nullspace: bool):
 
 def _basis_degrees(M0, N0, n_state: int, tol) -> list[int]:
     """Left minimal indices of the pencil ``M0 - s N0`` via the staircase (glnull)."""
-    k = M0.shape[0] - n_state
     A = M0[:n_state, :n_state]
     B = M0[:n_state, n_state:]
     C = M0[n_state:, :n_state]
     D = M0[n_state:, n_state:]
-    del k
     return glnull(A, B, C, D, tol=tol).degrees
 
 
@@ -425,12 +423,17 @@ def _design(
         ln = glnull(M0[:n, :n], M0[:n, n:], M0[n:, :n], M0[n:, n:], tol=tol)
         Aq, Bq, Cq, Dq = ln.standard()
         if Aq.shape[0]:
-            pl = None if poles is None else _pole_list(Aq.shape[0], poles, sdeg, pr.dt)
-            sm = smarg if smarg is not None else (_default_sdeg(pr.dt) if poles is None else None)
-            if pl is None and sdeg is not None:
-                pl = [float(sdeg)] * Aq.shape[0]
-                sm = smarg
-            (Aq, Bq, Cq, Dq), _, _ = glcf(Aq, Bq, Cq, Dq, poles=pl, smarg=sm, dt=pr.dt)
+            # Varga's convention: `poles` assigns all basis poles; otherwise the poles
+            # not inside the margin `smarg` (default: sdeg) are moved to `sdeg`
+            sd = _default_sdeg(pr.dt) if sdeg is None else float(sdeg)
+            if poles is not None:
+                pl = _pole_list(Aq.shape[0], poles, sdeg, pr.dt)
+                _check_poles(pl, smarg, pr.dt)
+                (Aq, Bq, Cq, Dq), _, _ = glcf(Aq, Bq, Cq, Dq, poles=pl, dt=pr.dt)
+            else:
+                _check_poles([sd], None, pr.dt)
+                sm = sd if smarg is None else float(smarg)
+                (Aq, Bq, Cq, Dq), _, _ = glcf(Aq, Bq, Cq, Dq, smarg=sm, sdeg=sd, dt=pr.dt)
         nv = ln.nvec
         rdim_ = nv if rdim is None else int(rdim)
         if rdim_ > nv:
@@ -450,7 +453,6 @@ def _design(
     sr = pr.col_scale[cols_in]
     BR, DR = (Bw @ Xin) * sr, (Dw @ Xin) * sr
     # normalisation: largest fault-channel peak gain of each row = 1
-    mf = len(pr.ifa)
     for k in range(CQ.shape[0]):
         g = 0.0
         for j in det_f:
@@ -459,7 +461,6 @@ def _design(
             CQ[k] /= g
             DQ[k] /= g
             DR[k] /= g
-    del mf
     Aq_m, Bq_m, Cq_m, Dq_m = minreal(AQ, BQ, CQ, DQ)
     Ar_m, Br_m, Cr_m, Dr_m = minreal(AQ, BR, CQ, DR)
     return (Aq_m, Bq_m, Cq_m, Dq_m), (Ar_m, Br_m, Cr_m, Dr_m), degs, h, tcond

@@ -371,13 +371,14 @@ def hinfminus(sys, freqs=None, npts: int = 400) -> float:
     return float(best)
 
 
-def glcf(A, B, C, D, poles=None, smarg=None, dt=None):
+def glcf(A, B, C, D, poles=None, smarg=None, dt=None, sdeg=None):
     """Left coprime factorisation ``G = M^{-1} N`` with pole assignment.
 
     Output injection ``K`` (slycot ``sb01bd`` on the dual pair) places the
     eigenvalues of ``A + K C``: all of them at ``poles`` when given (cycled if
-    fewer than the order), or only those with real part (modulus, discrete)
-    above ``smarg`` otherwise. ``N = (A + KC, B + KD, C, D)`` and
+    fewer than the order), or otherwise only those with real part (modulus,
+    discrete) at or above ``smarg``, which are moved to ``sdeg`` (default
+    ``smarg - 1``, discrete ``smarg / 2``). ``N = (A + KC, B + KD, C, D)`` and
     ``M = (A + KC, K, C, I)``.
 
     Returns
@@ -409,9 +410,12 @@ def glcf(A, B, C, D, poles=None, smarg=None, dt=None):
             K = -np.asarray(Kt).T
         elif smarg is not None:
             ev = np.linalg.eigvals(A)
-            bad = np.abs(ev) > smarg if discrete else ev.real > smarg
+            bad = np.abs(ev) >= smarg if discrete else ev.real >= smarg
             if np.any(bad):
-                target = (smarg * 0.5 if discrete else smarg - 1.0)
+                if sdeg is not None:
+                    target = float(sdeg)
+                else:
+                    target = smarg * 0.5 if discrete else smarg - 1.0
                 pl = [target] * n
                 Kt = ct.place_varga(A.T, C.T, pl, dtime=discrete, alpha=smarg)
                 K = -np.asarray(Kt).T
