@@ -206,3 +206,46 @@ def test_strong_detection_gain_threshold_depends_on_poles():
     assert dc == pytest.approx(0.05, rel=1e-6)  # normalised to unit peak gain
     Q, R, info = efdsyn(m, poles=[-1.0], fd_freq=0.0, fd_gain_tol=1e-3)
     assert info.S.astype(int).tolist() == [[1]]
+
+
+def test_states_excited_only_by_faults_do_not_raise_the_order():
+    # x1' = -x1 + u, x2' = -2 x2 + f, y = [x1, x2]: r = y2 is a static residual
+    G = ct.ss([[-1.0, 0.0], [0.0, -2.0]], [[1.0, 0.0], [0.0, 1.0]], np.eye(2), np.zeros((2, 2)),
+              inputs=["u", "f"])
+    m = fdimodset(G, controls=["u"], faults=["f"])
+    Q, R, info = efdsyn(m, sdeg=-1.0)
+    assert info.order == 0 and info.degs == [0, 1]
+    Dq = np.asarray(Q.sys.D)[0]
+    assert abs(Dq[0]) < 1e-12 * np.abs(Dq).max() and abs(Dq[2]) < 1e-12 * np.abs(Dq).max()
+    # the internal form carries the plant pole that only the fault excites
+    np.testing.assert_allclose(np.linalg.eigvals(R.sys.A), [-2.0], atol=1e-10)
+    assert abs(complex(eval_sys(R.sys, 1j)[0, 0])) == pytest.approx(
+        abs(1 / (1j + 2)) / 0.5, rel=1e-9)  # normalised to unit peak gain
+    assert fdichkspec(m, [[1]])[2].tolist() == [0]
+    # no control, no disturbance: the measurements themselves are residuals
+    G2 = ct.ss(-np.eye(3) + np.diag([0.5, 0.5], 1), np.ones((3, 1)), [[1.0, 0, 0], [0, 1.0, 0]],
+               np.zeros((2, 1)), inputs=["w"])
+    m2 = fdimodset(G2, faults_sen=[0, 1], noise=["w"])
+    Qs, Rs, infos = efdisyn(m2, [[1, 1], [1, 0]], sdeg=-1.0)
+    assert [i.order for i in infos] == [0, 0]
+
+
+def test_tvc_case2_strong_signatures_are_achievable_specifications():
+    """Without theta_m, a y_a bias is only weakly detectable (omega_m = s y_a / L_g)."""
+    A, B, C, D = tvc_case1().A, tvc_case1().B, tvc_case1().C, tvc_case1().D
+    G = ct.ss(A, B, C[1:], D[1:], inputs=["v_q", "d"], outputs=["omega_m", "y_a", "i_q"])
+    m = fdimodset(G, controls=["v_q"], disturbances=["d"], faults_sen=[0, 1, 2])
+    weak = {tuple(r) for r in fdigenspec(m).tolist()}
+    strong = {tuple(r) for r in fdigenspec(m, fd_freq=0.0).tolist()}
+    assert weak == {(1, 1, 1), (1, 1, 0), (0, 0, 1)}
+    assert strong == {(0, 0, 1)} and strong <= weak
+    # each strong row is exactly what efdisyn achieves with strong detection
+    Qs, Rs, infos = efdisyn(m, [[0, 0, 1]], poles=[-10], fd_freq=0.0)
+    assert infos[0].S.astype(int).tolist() == [[0, 0, 1]]
+    with pytest.raises(FDISynthesisError, match="not strongly detectable at frequency 0"):
+        efdisyn(m, [[1, 1, 0]], poles=[-10], fd_freq=0.0)
+    # per fault: omega_m and i_q can be seen at DC (by different filters), y_a cannot
+    from tvcfdi.fdi import detectable_faults
+
+    assert detectable_faults(m).tolist() == [True, True, True]
+    assert detectable_faults(m, fd_freq=0.0).tolist() == [True, False, True]

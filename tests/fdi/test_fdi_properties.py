@@ -1,9 +1,12 @@
 """Property-based tests of the synthesis on random plants with random input groups.
 
 Oracle for least orders: the left Kronecker indices reported by slycot ``ab08nd``
-for the system pencil of ``(A, [Bd Bf_dec], C, [Dd Df_dec])`` (equal to those of
-``[[Gu, Gd, Gf_dec], [I, 0, 0]]``); for a generic plant the least order of a
-scalar filter is the smallest of them.
+for the system pencil of ``(A, [Bd Bf_dec], C, [Dd Df_dec])`` built on a *minimal*
+realisation (slycot ``tb01pd``) of ``[Gu Gd Gf_dec]``; these equal the left minimal
+indices of ``[[Gu, Gd, Gf_dec], [I, 0, 0]]``, and for a generic plant the least
+order of a scalar filter is the smallest of them. (On a non-minimal realisation,
+e.g. states excited only by faults, the pencil has extra left indices that are not
+minimal indices of the transfer matrix.)
 """
 
 from __future__ import annotations
@@ -40,10 +43,22 @@ def _plant(seed: int):
 def _oracle_least_order(m, dec_faults):
     A, B, C, D = m.matrices()
     cols = list(m.disturbances) + [m.faults[j] for j in dec_faults]
-    n, p = A.shape[0], C.shape[0]
-    Bx = np.hstack([B[:, cols], np.zeros((n, 1))])
+    allc = list(m.controls) + cols
+    p = C.shape[0]
+    if allc:
+        Am, Bm, Cm, _ = minreal(A, B[:, allc], C, D[:, allc])
+        Bm = Bm[:, len(m.controls):]
+    else:
+        Am, Bm, Cm = np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((p, 0))
+    n = Am.shape[0]
+    Bx = np.hstack([Bm.reshape(n, len(cols)), np.zeros((n, 1))])
     Dx = np.hstack([D[:, cols], np.zeros((p, 1))])
-    kronl, _, _ = ab08nd_kronecker(A, Bx, C, Dx)
+    if n == 0:
+        # static: left indices are all 0, one per dimension of the left nullspace of Dx
+        k = p - np.linalg.matrix_rank(Dx)
+        kronl = [0] * k
+    else:
+        kronl, _, _ = ab08nd_kronecker(Am, Bx, Cm, Dx)
     return min(kronl) if kronl else None, kronl
 
 

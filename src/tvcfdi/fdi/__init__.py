@@ -1,6 +1,7 @@
 """Generic nullspace-based fault detection and isolation (Varga's methods)."""
 
 from .analysis import (
+    detectable_faults,
     fdichkspec,
     fdigenspec,
     fdiscond,
@@ -27,6 +28,7 @@ __all__ = [
     "FDIModel",
     "FDISynthesisError",
     "SynthesisInfo",
+    "detectable_faults",
     "efdisyn",
     "efdsyn",
     "fdichkspec",

@@ -24,12 +24,11 @@ from .model import FDIModel
 from .synthesis import (
     FDIFilterIF,
     _basis_degrees,
+    _detect_flags,
     _pencils,
     _pole_list,
     _prepare,
     _select,
-    _unit_cols,
-    detect_flags,
 )
 
 
@@ -154,42 +153,39 @@ def fdisspec(R, freq=0.0, fd_tol: float = 1e-4, fd_gain_tol: float = 1e-2) -> np
 
 
 def _space_info(pr, dec_f, eta_poles, tol, fd_freq):
-    """Nullspace degrees and the per-fault detectability over the full nullspace."""
+    """Nullspace degrees and the decoupling pencil (None if the nullspace is empty)."""
     dec = pr.idd + [pr.ifa[j] for j in dec_f]
-    M0, N0, _, tin = _pencils(pr, dec, True)
-    degs = _basis_degrees(M0, N0, pr.n, tol)
+    P = _pencils(pr, dec, True, tol)
+    degs = _basis_degrees(P, tol)
     if not degs:
         return degs, None
-    return degs, (M0, N0, tin)
+    return degs, P
 
 
-def _detectable_faults(pr, pen, eta, tol, fd_freq, fd_tol, fd_gain_tol, poles=None, sdeg=None,
+def _detectable_faults(pr, P, eta, tol, fd_freq, fd_tol, fd_gain_tol, poles=None, sdeg=None,
                        joint=None):
     """Per fault: detectable by some filter of degree ``eta`` (weak, or strong at ``fd_freq``).
 
-    Weak and strong *existence* are rank decisions (:func:`detect_flags`); for
+    Weak and strong *existence* are rank decisions (:func:`_detect_flags`); for
     strong detection a combination must moreover reach
     ``|R_fj(lam)| >= fd_gain_tol ||R_fj||_inf`` with the filter poles the
     synthesis would use (``poles``/``sdeg``), exactly as in ``efdsyn``. With
     ``joint`` (a list of faults) the result is a single bool: one filter
     detects all of them.
     """
-    M0, N0, tin = pen
     pl = _pole_list(eta, poles, sdeg, pr.dt)
-    Fn = _unit_cols(tin(pr.B[:, pr.ifa], pr.D[:, pr.ifa]))
     lams = [freq_point(w, pr.dt) for w in ([] if fd_freq is None else np.atleast_1d(fd_freq))]
     faults = list(range(len(pr.ifa))) if joint is None else list(joint)
-    sol = pole_nullspace(M0, N0, pl, tol)
-    weak, strong = detect_flags(M0, N0, pl, Fn, faults, lams, tol, base_dim=sol.dim)
+    sol = pole_nullspace(P.M0, P.N0, pl, tol)
+    weak, strong = _detect_flags(P, pl, faults, lams, tol, base_dim=sol.dim)
     det = weak & strong.all(axis=1)
     if joint is not None:
         if not det.all():
             return False
-        return not lams or _select(sol, Fn, faults, lams, 1, fd_tol, fd_gain_tol,
-                                   first=True) is not None
+        return not lams or _select(sol, P, faults, lams, 1, fd_gain_tol, first=True) is not None
     if lams:
         for j in np.nonzero(det)[0]:
-            det[j] = _select(sol, Fn, [j], lams, 1, fd_tol, fd_gain_tol, first=True) is not None
+            det[j] = _select(sol, P, [j], lams, 1, fd_gain_tol, first=True) is not None
     return det
 
 
@@ -199,8 +195,11 @@ def fdigenspec(sysf: FDIModel, *, fd_freq=None, fd_tol=1e-4, fd_gain_tol=1e-2, a
 
     For every subset ``Z`` of faults the nullspace of ``[[Gu, Gd, Gf_Z], [I, 0, 0]]``
     is computed; the faults outside ``Z`` that some vector of that nullspace
-    detects form the achievable signature. Duplicates and the zero row are
-    removed.
+    detects form the achievable (weak) signature; its zeros are faults decoupled
+    exactly. With ``fd_freq`` a weak signature is kept only if one filter of that
+    nullspace detects all its faults strongly at every frequency, i.e. if
+    ``efdisyn`` with that row and ``fd_freq`` succeeds; so the strong signatures
+    are a subset of the weak ones. Duplicates and the zero row are removed.
 
     Returns
     -------
@@ -224,11 +223,19 @@ def fdigenspec(sysf: FDIModel, *, fd_freq=None, fd_tol=1e-4, fd_gain_tol=1e-2, a
             degs, pen = _space_info(pr, list(Z), None, tol, fd_freq)
             if not degs:
                 continue
-            det = _detectable_faults(pr, pen, max(degs), tol, fd_freq, fd_tol, fd_gain_tol,
+            det = _detectable_faults(pr, pen, max(degs), tol, None, fd_tol, fd_gain_tol,
                                      poles, sdeg)
             det[list(Z)] = False
-            if det.any():
-                sigs.add(tuple(int(x) for x in det))
+            if not det.any():
+                continue
+            sig = tuple(int(x) for x in det)
+            if sig in sigs:
+                continue
+            if fd_freq is not None and not _detectable_faults(
+                    pr, pen, max(degs), tol, fd_freq, fd_tol, fd_gain_tol, poles, sdeg,
+                    joint=[j for j in range(mf) if det[j]]):
+                continue
+            sigs.add(sig)
     rows = sorted(sigs, reverse=True)
     return np.array(rows, dtype=int).reshape(len(rows), mf)
 
@@ -324,6 +331,37 @@ def fdiscond(R, SFDI=None, freq=None):
             beta[i], gamma[i] = min(g), max(g)
             scond[i] = beta[i] / gamma[i] if gamma[i] > 0 else 0.0
     return scond, beta, gamma
+
+
+def detectable_faults(sysf: FDIModel, *, fd_freq=None, fd_tol=1e-4, fd_gain_tol=1e-2,
+                      atol=0.0, rtol=None, poles=None, sdeg=None) -> np.ndarray:
+    """Per-fault detectability: can *some* filter decoupling ``u`` and ``d`` see fault ``j``?
+
+    Weakly (``fd_freq=None``, Eq. 24) or strongly at every frequency of
+    ``fd_freq`` (Eqs. 25-26). Unlike the rows of :func:`fdigenspec`, this says
+    nothing about the other faults (a filter that sees ``f_j`` strongly may see
+    another fault only weakly).
+
+    Returns
+    -------
+    ndarray of bool, one entry per fault
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from tvcfdi.fdi import fdimodset
+    >>> G = ct.ss([[-1.0]], [[1.0, 1.0]], [[1.0], [1.0]], [[0.0, 0.0]] * 2)
+    >>> m = fdimodset(G, controls=[0], disturbances=[1], faults_sen=[0, 1])
+    >>> detectable_faults(m, fd_freq=0.0).tolist()
+    [True, True]
+    """
+    tol = TolerancePolicy(atol=atol, rtol=rtol, fd_tol=fd_tol)
+    pr = _prepare(sysf)
+    degs, pen = _space_info(pr, [], None, tol, fd_freq)
+    if not degs:
+        return np.zeros(len(pr.ifa), dtype=bool)
+    return np.asarray(_detectable_faults(pr, pen, max(degs), tol, fd_freq, fd_tol, fd_gain_tol,
+                                         poles, sdeg), dtype=bool)
 
 
 def is_fault_detectable(sysf: FDIModel, *, fd_tol=1e-4, atol=0.0, rtol=None) -> bool:

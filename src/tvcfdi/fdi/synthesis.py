@@ -266,49 +266,116 @@ def _unit_cols(X: np.ndarray) -> np.ndarray:
     return X / nrm
 
 
-def _pencils(pr: _Prep, dec: list[int], nullspace: bool):
-    """Return (M0, N0, T_q, T_in) for the decoupling pencil.
+@dataclass
+class _Pencil:
+    """Decoupling pencil ``M0 - s N0`` on the states controllable from ``[u, dec]``.
 
-    The row vector ``w`` of the pencil gives ``Q = w T_q`` (columns ``[y; u]``)
-    and the internal form ``R = w T_in`` applied as ``w [B_x; D_x; ...]``.
+    Rows of a pencil vector ``w`` are ``[x_c; y; u]`` (``nullspace=True``) or
+    ``[x_c; y]``; ``Q = w Tq``. The states not controllable from ``[u, dec]``
+    (``x_uc``, dynamics ``A_uc``) cannot matter for the filter, but they carry
+    the effect of other inputs: an input column ``x`` acts on ``w`` through
+    ``g_x(s) = b_c + H (sI - A_uc)^{-1} b_uc`` (``R_x = w g_x``).
     """
+
+    pr: _Prep
+    dec: list[int]
+    nullspace: bool
+    M0: np.ndarray
+    N0: np.ndarray
+    Tq: np.ndarray
+    nc: int
+    Vc: np.ndarray
+    Vuc: np.ndarray
+    A_uc: np.ndarray
+    H: np.ndarray
+    Fc: np.ndarray  # unit fault columns, controllable part (rows of w)
+    Fuc: np.ndarray  # ... and uncontrollable part
+    pts: np.ndarray  # fixed complex test points (plant scale)
+    tol: TolerancePolicy | None = None
+
+    def cols(self, Bx, Dx):
+        """``(b_c, b_uc)`` of plant input columns ``[Bx; Dx]``."""
+        b_c = self.Vc.T @ Bx
+        rows = [b_c, Dx]
+        if self.nullspace:
+            rows.append(np.zeros((len(self.pr.iu), Bx.shape[1])))
+        return np.vstack(rows), self.Vuc.T @ Bx
+
+    def g_at(self, lam) -> np.ndarray:
+        """``g_j(lam)`` for all (unit) fault columns, as a (rows of w) x mf matrix."""
+        nuc = self.A_uc.shape[0]
+        if nuc == 0:
+            return self.Fc.astype(complex)
+        return self.Fc + self.H @ np.linalg.solve(lam * np.eye(nuc) - self.A_uc, self.Fuc)
+
+    def with_fault(self, j: int) -> _Pencil:
+        """Pencil that also decouples fault ``j`` (for the weak-detection dimension test)."""
+        return _pencils(self.pr, self.dec + [self.pr.ifa[j]], self.nullspace, self.tol)
+
+
+def _pencils(pr: _Prep, dec: list[int], nullspace: bool, tol: TolerancePolicy) -> _Pencil:
+    """Build the decoupling pencil for the inputs ``[u, dec]`` (see :class:`_Pencil`)."""
     n, p = pr.n, pr.p
     mu = len(pr.iu)
-    Bdec = np.hstack([pr.B[:, dec], np.zeros((n, 0))])
-    Ddec = np.hstack([pr.D[:, dec], np.zeros((p, 0))])
-    Bu, Du = pr.B[:, pr.iu], pr.D[:, pr.iu]
+    U = pr.iu + list(dec)
+    BU = pr.B[:, U]
+    if n:
+        ref = np.linalg.norm(np.hstack([pr.A, BU]), 2) if BU.size else np.linalg.norm(pr.A, 2)
+        Vc = controllable_basis(pr.A, BU, tol.threshold(max(ref, 1e-300), n + len(U)))
+        Vc = Vc.reshape(n, -1)
+        full = np.linalg.svd(Vc, full_matrices=True)[0] if Vc.shape[1] else np.eye(n)
+        Vuc = full[:, Vc.shape[1]:]
+    else:
+        Vc = np.zeros((0, 0))
+        Vuc = np.zeros((0, 0))
+    nc = Vc.shape[1]
+    Ac = Vc.T @ pr.A @ Vc
+    Cc = pr.C @ Vc
+    Bdec = Vc.T @ pr.B[:, dec]
+    Ddec = pr.D[:, dec]
+    Bu, Du = Vc.T @ pr.B[:, pr.iu], pr.D[:, pr.iu]
     if nullspace:
-        # system pencil of G_e = [[Gu, Gdec], [I, 0]] (rows: x, y, u)
+        # system pencil of G_e = [[Gu, Gdec], [I, 0]] (rows: x_c, y, u)
         cols = _unit_cols(np.vstack([np.hstack([Bu, Bdec]), np.hstack([Du, Ddec]),
                                      np.hstack([np.eye(mu), np.zeros((mu, len(dec)))])]))
-        M0 = np.block([[pr.A, cols[:n]], [pr.C, cols[n : n + p]],
-                       [np.zeros((mu, n)), cols[n + p :]]])
-        N0 = np.zeros_like(M0)
-        N0[:n, :n] = np.eye(n)
-        Tq = np.vstack([np.zeros((n, p + mu)), np.eye(p + mu)])
-
-        def tin(Bx, Dx):
-            return np.vstack([Bx, Dx, np.zeros((mu, Bx.shape[1]))])
+        M0 = np.block([[Ac, cols[:nc]], [Cc, cols[nc : nc + p]],
+                       [np.zeros((mu, nc)), cols[nc + p :]]])
+        Tq = np.vstack([np.zeros((nc, p + mu)), np.eye(p + mu)])
+        H = np.vstack([Vc.T @ pr.A @ Vuc, pr.C @ Vuc, np.zeros((mu, Vuc.shape[1]))])
     else:
         # pencil of Gd only; Q_u = -(X Bu + Q_y Du)  (observer-based start [I, -Gu])
         cols = _unit_cols(np.vstack([Bdec, Ddec]))
-        M0 = np.block([[pr.A, cols[:n]], [pr.C, cols[n:]]])
-        N0 = np.zeros_like(M0)
-        N0[:n, :n] = np.eye(n)
-        Tq = np.block([[np.zeros((n, p)), -Bu], [np.eye(p), -Du]])
+        M0 = np.block([[Ac, cols[:nc]], [Cc, cols[nc:]]])
+        Tq = np.block([[np.zeros((nc, p)), -Bu], [np.eye(p), -Du]])
+        H = np.vstack([Vc.T @ pr.A @ Vuc, pr.C @ Vuc])
+    N0 = np.zeros_like(M0)
+    N0[:nc, :nc] = np.eye(nc)
+    Bf, Df = pr.B[:, pr.ifa], pr.D[:, pr.ifa]
+    nrm = np.linalg.norm(np.vstack([Bf, Df]), axis=0)
+    nrm[nrm == 0] = 1.0
+    rows = [Vc.T @ Bf / nrm, Df / nrm]
+    if nullspace:
+        rows.append(np.zeros((mu, len(pr.ifa))))
+    P = _Pencil(pr=pr, dec=list(dec), nullspace=nullspace, M0=M0, N0=N0, Tq=Tq, nc=nc, Vc=Vc,
+                Vuc=Vuc, A_uc=Vuc.T @ pr.A @ Vuc, H=H, Fc=np.vstack(rows),
+                Fuc=Vuc.T @ Bf / nrm, pts=_plant_points(pr), tol=tol)
+    return P
 
-        def tin(Bx, Dx):
-            return np.vstack([Bx, Dx])
-    return M0, N0, Tq, tin
+
+def _plant_points(pr: _Prep) -> np.ndarray:
+    if _is_discrete(pr.dt):
+        return np.array([0.5 * np.exp(1j * (0.3 + k * 0.7)) for k in range(-2, 3)])
+    ev = np.abs(np.linalg.eigvals(pr.A)) if pr.n else np.array([1.0])
+    ev = ev[ev > 0]
+    wc = float(np.exp(np.mean(np.log(ev)))) if ev.size else 1.0
+    return np.array([(0.37 + 1.0j) * wc * 10.0**k for k in range(-2, 3)])
 
 
-def _basis_degrees(M0, N0, n_state: int, tol) -> list[int]:
-    """Left minimal indices of the pencil ``M0 - s N0`` via the staircase (glnull)."""
-    A = M0[:n_state, :n_state]
-    B = M0[:n_state, n_state:]
-    C = M0[n_state:, :n_state]
-    D = M0[n_state:, n_state:]
-    return glnull(A, B, C, D, tol=tol).degrees
+def _basis_degrees(P: _Pencil, tol) -> list[int]:
+    """Left minimal indices of the decoupling pencil via the staircase (glnull)."""
+    n = P.nc
+    M0 = P.M0
+    return glnull(M0[:n, :n], M0[:n, n:], M0[n:, :n], M0[n:, n:], tol=tol).degrees
 
 
 def _phi(L, c, lam) -> np.ndarray:
@@ -318,12 +385,42 @@ def _phi(L, c, lam) -> np.ndarray:
     return np.concatenate([(c @ np.linalg.inv(lam * np.eye(eta) - L)).ravel(), [1.0]])
 
 
-def _entry_hinf(L, c, v) -> float:
-    eta = L.shape[0]
-    if eta == 0:
-        return float(abs(v[0]))
-    sys = ct.ss(L, v[:eta].reshape(eta, 1), c, [[v[eta]]])
-    return hinfnorm(sys)
+def _safe_hinf(A, B, C, D, dt) -> float:
+    n = A.shape[0]
+    if n == 0:
+        return float(np.abs(D).max()) if D.size else 0.0
+    try:
+        Am, Bm, Cm, Dm = minreal(A, B, C, D)
+        if Am.shape[0] == 0:
+            return float(np.abs(Dm).max())
+        return hinfnorm(ct.ss(Am, Bm, Cm, Dm, dt))
+    except Exception:  # noqa: BLE001 - a pole on the axis: infinite gain
+        return float("inf")
+
+
+def _row_peak(Aw, Bw, cw, dw, P: _Pencil, j: int) -> float:
+    """Peak gain of ``R_fj = w g_j`` for one filter row ``w = (Aw, Bw, cw, dw)``."""
+    nw, nuc = Aw.shape[0], P.A_uc.shape[0]
+    A = np.block([[Aw, Bw @ P.H], [np.zeros((nuc, nw)), P.A_uc]])
+    B = np.concatenate([Bw @ P.Fc[:, j], P.Fuc[:, j]]).reshape(-1, 1)
+    C = np.concatenate([cw, dw @ P.H]).reshape(1, -1)
+    return _safe_hinf(A, B, C, np.array([[dw @ P.Fc[:, j]]]), P.pr.dt)
+
+
+def _w_eval(L, c, betas, deltas, lam) -> np.ndarray:
+    """``w_i(lam)`` for every solution ``i`` (q x r)."""
+    ph = _phi(L, c, lam)
+    return np.einsum("e,qer->qr", ph[:-1], betas) + deltas if L.shape[0] else deltas.astype(
+        complex)
+
+
+def _values(sol, P: _Pencil, lams) -> np.ndarray:
+    """``V[i, j, k] = R_fj^{(i)}(lam_k)`` at the test points followed by ``lams``."""
+    pts = list(P.pts) + list(lams)
+    V = np.zeros((sol.dim, P.Fc.shape[1], len(pts)), dtype=complex)
+    for k, lam in enumerate(pts):
+        V[:, :, k] = _w_eval(sol.L, sol.c, sol.betas, sol.deltas, lam) @ P.g_at(lam)
+    return V
 
 
 # --------------------------------------------------------------------------------------
@@ -347,10 +444,11 @@ def _design(
     tol: TolerancePolicy,
     simple=False,
 ):
-    n = pr.n
     dec = pr.idd + [pr.ifa[j] for j in dec_f]
-    M0, N0, Tq, tin = _pencils(pr, dec, nullspace)
-    degs = _basis_degrees(M0, N0, n, tol)
+    P = _pencils(pr, dec, nullspace, tol)
+    M0, N0, Tq = P.M0, P.N0, P.Tq
+    n = P.nc
+    degs = _basis_degrees(P, tol)
     fnames = [pr.names_in[pr.ifa[j]] for j in range(len(pr.ifa))]
     if not degs:
         dn = ", ".join(fnames[j] for j in dec_f)
@@ -363,10 +461,6 @@ def _design(
         )
     freqs = _freqs(fd_freq)
     lams = [freq_point(w, pr.dt) for w in freqs]
-    Bf = pr.B[:, pr.ifa]
-    Df = pr.D[:, pr.ifa]
-    Fcols = tin(Bf, Df)  # (rows of w) x mf
-    Fn = _unit_cols(Fcols)
     if minimal:
         rdim_ = 1 if rdim is None else int(rdim)
         if rdim_ > len(degs):
@@ -376,29 +470,29 @@ def _design(
         cand = sorted(set(degs))
         cand = [e for e in cand if sum(d <= e for d in degs) >= rdim_]
         result = None
+        seq = None
         if rdim_ > 1:
-            seq = _sequential(M0, N0, degs, rdim_, poles, sdeg, smarg, pr.dt, Fn, det_f, lams,
-                              tol, fd_gain_tol)
+            seq = _sequential(P, degs, rdim_, poles, sdeg, smarg, det_f, lams, tol, fd_gain_tol)
             if seq is not None:
                 cand = []  # done
         for eta in cand:
             pl = _pole_list(eta, poles, sdeg, pr.dt)
             _check_poles(pl, smarg, pr.dt)
             sol = pole_nullspace(M0, N0, pl, tol)
-            weak, strong = detect_flags(M0, N0, pl, Fn, det_f, lams, tol, base_dim=sol.dim)
+            weak, strong = _detect_flags(P, pl, det_f, lams, tol, base_dim=sol.dim)
             if not (weak.all() and strong.all()):
                 continue
-            res = _select(sol, Fn, det_f, lams, rdim_, fd_tol, fd_gain_tol)
+            res = _select(sol, P, det_f, lams, rdim_, fd_gain_tol)
             if res is not None:
                 result = (eta, sol, res)
                 break
-        if rdim_ > 1 and seq is not None:
+        if seq is not None:
             AQ, Bw, CQ, Dw, h = seq
             tcond = 1.0
         else:
             if result is None:
-                _explain_infeasible(pr, dec, det_f, freqs, lams, fnames, tol, M0, N0, degs,
-                                    poles, sdeg, smarg, Fn, fd_tol, fd_gain_tol)
+                _explain_infeasible(P, det_f, freqs, lams, fnames, tol, degs, poles, sdeg,
+                                    fd_gain_tol)
             eta, sol, h = result
             L, c = sol.L, sol.c
             W = np.einsum("kq,qer->ker", h, sol.betas)  # rdim x eta x r
@@ -412,11 +506,10 @@ def _design(
         rdim_ = nv if rdim is None else int(rdim)
         if rdim_ > nv:
             raise FDISynthesisError(f"rdim={rdim_} exceeds the nullspace dimension {nv}")
-        seq = _sequential(M0, N0, degs, rdim_, poles, sdeg, smarg, pr.dt, Fn, det_f, lams,
-                          tol, fd_gain_tol)
+        seq = _sequential(P, degs, rdim_, poles, sdeg, smarg, det_f, lams, tol, fd_gain_tol)
         if seq is None:
-            _explain_infeasible(pr, dec, det_f, freqs, lams, fnames, tol, M0, N0, degs, poles,
-                                sdeg, smarg, Fn, fd_tol, fd_gain_tol)
+            _explain_infeasible(P, det_f, freqs, lams, fnames, tol, degs, poles, sdeg,
+                                fd_gain_tol)
         AQ, Bw, CQ, Dw, h = seq
         tcond = 1.0
     else:
@@ -438,35 +531,138 @@ def _design(
         rdim_ = nv if rdim is None else int(rdim)
         if rdim_ > nv:
             raise FDISynthesisError(f"rdim={rdim_} exceeds the nullspace dimension {nv}")
-        h = _select_full(Aq, Bq, Cq, Dq, Fn, det_f, lams, rdim_, fd_tol, pr.dt)
+        h = _select_full(Aq, Bq, Cq, Dq, P, det_f, lams, rdim_, fd_gain_tol)
         if h is None:
-            _explain_infeasible(pr, dec, det_f, freqs, lams, fnames, tol, M0, N0, degs, poles,
-                                sdeg, smarg, Fn, fd_tol, fd_gain_tol)
+            _explain_infeasible(P, det_f, freqs, lams, fnames, tol, degs, poles, sdeg,
+                                fd_gain_tol)
         AQ, Bw, CQ, Dw = Aq, Bq, h @ Cq, h @ Dq
         tcond = float(np.linalg.cond(h))
-    # assemble Q and R (internal form over [f w aux])
+    # assemble Q and R (internal form over [f w aux]): R_x = w g_x (series with the
+    # part of the plant not controllable from [u, dec])
     cols_in = pr.ifa + pr.iw + pr.iaux
-    Xin = tin(pr.B[:, cols_in], pr.D[:, cols_in])
+    b_c, b_uc = P.cols(pr.B[:, cols_in], pr.D[:, cols_in])
+    nw, nuc = AQ.shape[0], P.A_uc.shape[0]
+    AR = np.block([[AQ, Bw @ P.H], [np.zeros((nuc, nw)), P.A_uc]])
+    BR = np.vstack([Bw @ b_c, b_uc])
+    CR = np.hstack([CQ, Dw @ P.H])
+    DR = Dw @ b_c
     # undo the equilibration: y_s = y / row_scale, inputs_s = col_scale * inputs
     sq = np.concatenate([1.0 / pr.row_scale, pr.col_scale[pr.iu]])
     BQ, DQ = (Bw @ Tq) * sq, (Dw @ Tq) * sq
     sr = pr.col_scale[cols_in]
-    BR, DR = (Bw @ Xin) * sr, (Dw @ Xin) * sr
+    BR, DR = BR * sr, DR * sr
     # normalisation: largest fault-channel peak gain of each row = 1
     for k in range(CQ.shape[0]):
         g = 0.0
         for j in det_f:
-            g = max(g, _hinf_entry(AQ, BR[:, j], CQ[k], DR[k, j], pr.dt))
+            g = max(g, _safe_hinf(AR, BR[:, [j]], CR[[k]], DR[[k]][:, [j]], pr.dt))
         if g > 0 and np.isfinite(g):
             CQ[k] /= g
             DQ[k] /= g
+            CR[k] /= g
             DR[k] /= g
     Aq_m, Bq_m, Cq_m, Dq_m = minreal(AQ, BQ, CQ, DQ)
-    Ar_m, Br_m, Cr_m, Dr_m = minreal(AQ, BR, CQ, DR)
+    Ar_m, Br_m, Cr_m, Dr_m = minreal(AR, BR, CR, DR)
     return (Aq_m, Bq_m, Cq_m, Dq_m), (Ar_m, Br_m, Cr_m, Dr_m), degs, h, tcond
 
 
-def _sequential(M0, N0, degs, rdim, poles, sdeg, smarg, dt, Fn, det_f, lams, tol, fd_gain_tol):
+def _combo_ok(h, V, peak_fn, det_f, nlam, fd_gain_tol):
+    """Score of combination ``h`` (rdim x q) or None if it fails.
+
+    ``V`` from :func:`_values`; the last ``nlam`` points are the detection
+    frequencies. Non-degeneracy: ``||h V_j|| >= 1e-3 ||V_j||``; strong
+    detection: ``|R_fj(lam)| >= fd_gain_tol * ||R_fj||_inf`` for some row
+    (``peak_fn(k, j)`` is the peak gain of row ``k``, fault ``j``).
+    """
+    score = np.inf
+    for j in det_f:
+        Vj = V[:, j, :]
+        vj = h @ Vj  # rdim x points
+        ref = np.linalg.norm(Vj)
+        nj = np.linalg.norm(vj)
+        if ref == 0 or nj < 1e-3 * ref:
+            return None
+        score = min(score, nj / ref)
+        if nlam:
+            best = 0.0
+            for k in range(h.shape[0]):
+                peak = peak_fn(k, j)
+                if not np.isfinite(peak) or peak <= 0:
+                    continue
+                r = np.abs(vj[k, V.shape[2] - nlam :]).min() / peak
+                best = max(best, r)
+            if best < fd_gain_tol:
+                return None
+            score = min(score, best)
+    return score
+
+
+def _rational_rank(rows_at) -> int:
+    return max(np.linalg.matrix_rank(rows_at(lam))
+               for lam in (0.37 + 1.0j, -0.11 + 2.9j, 1.7 + 0.3j))
+
+
+def _select(sol, P: _Pencil, det_f, lams, rdim, fd_gain_tol, first=False):
+    """Choose ``h`` (rdim x q) on the solution space; None if no trial passes.
+
+    Feasibility has been established by :func:`_detect_flags`; here a
+    combination is accepted when it is not degenerate relative to the
+    solution space itself and, at each frequency, ``|R_fj(lam)| >=
+    fd_gain_tol ||R_fj||_inf``.
+    """
+    q = sol.dim
+    if q < rdim:
+        return None
+    L, c = sol.L, sol.c
+    V = _values(sol, P, lams)
+    rng = np.random.default_rng(20170101)
+    best, best_score = None, -1.0
+    trials = [np.eye(q)[:rdim]] if q == rdim else []
+    trials += [rng.standard_normal((rdim, q)) for _ in range(12)]
+    for h in trials:
+        h = np.linalg.qr(h.T)[0].T if rdim > 1 else h / np.linalg.norm(h)
+        beta = np.einsum("kq,qer->ker", h, sol.betas)
+        delta = h @ sol.deltas
+
+        def peak(k, j, beta=beta, delta=delta):
+            return _row_peak(L, beta[k], c.ravel(), delta[k], P, j)
+
+        score = _combo_ok(h, V, peak, det_f, len(lams), fd_gain_tol)
+        if score is None:
+            continue
+        if rdim > 1 and _rational_rank(
+                lambda lam, h=h: h @ _w_eval(L, c, sol.betas, sol.deltas, lam)) < rdim:
+            continue
+        if score > best_score:
+            best, best_score = h, score
+            if first:
+                break
+    return best
+
+
+def _select_full(Aq, Bq, Cq, Dq, P: _Pencil, det_f, lams, rdim, fd_gain_tol):
+    """Combination ``h`` of the full (stabilised) basis rows."""
+    nv = Cq.shape[0]
+    pts = list(P.pts) + list(lams)
+    V = np.zeros((nv, P.Fc.shape[1], len(pts)), dtype=complex)
+    for k, lam in enumerate(pts):
+        V[:, :, k] = eval_ss(Aq, Bq, Cq, Dq, lam) @ P.g_at(lam)
+    rng = np.random.default_rng(20170101)
+    trials = [np.eye(nv)[:rdim]] if rdim == nv else []
+    trials += [rng.standard_normal((rdim, nv)) for _ in range(12)]
+    for h in trials:
+        def peak(k, j, h=h):
+            return _row_peak(Aq, Bq, h[k] @ Cq, h[k] @ Dq, P, j)
+
+        if _combo_ok(h, V, peak, det_f, len(lams), fd_gain_tol) is None:
+            continue
+        if _rational_rank(lambda lam, h=h: h @ eval_ss(Aq, Bq, Cq, Dq, lam)) < rdim:
+            continue
+        return h
+    return None
+
+
+def _sequential(P: _Pencil, degs, rdim, poles, sdeg, smarg, det_f, lams, tol, fd_gain_tol):
     """``rdim`` rationally independent rows of the least degrees (a simple basis).
 
     Row ``k`` is taken from the solution space of the ``k``-th smallest left
@@ -474,16 +670,16 @@ def _sequential(M0, N0, degs, rdim, poles, sdeg, smarg, dt, Fn, det_f, lams, tol
     the vector filter has order ``sum_k eta_k``. Returns
     ``(A, B, C, D, h)`` on the pencil-row coordinates, or None.
     """
+    dt = P.pr.dt
     sd = sorted(degs)[:rdim]
-    sols, flags, Rvs = {}, {}, {}
+    sols, flags, Vs = {}, {}, {}
     for e in sorted(set(sd)):
         pl = _pole_list(e, poles, sdeg, dt)
         _check_poles(pl, smarg, dt)
-        sol = pole_nullspace(M0, N0, pl, tol)
+        sol = pole_nullspace(P.M0, P.N0, pl, tol)
         sols[e] = sol
-        flags[e] = detect_flags(M0, N0, pl, Fn, det_f, lams, tol, base_dim=sol.dim)
-        Rvs[e] = np.concatenate([sol.betas @ Fn, sol.deltas[:, None, :] @ Fn], axis=1)
-    pts = (0.37 + 1.0j, -0.11 + 2.9j, 1.7 + 0.3j)
+        flags[e] = _detect_flags(P, pl, det_f, lams, tol, base_dim=sol.dim)
+        Vs[e] = _values(sol, P, lams)
 
     def row_eval(row, lam):
         L, c, beta, delta = row
@@ -502,9 +698,8 @@ def _sequential(M0, N0, degs, rdim, poles, sdeg, smarg, dt, Fn, det_f, lams, tol
                 h /= np.linalg.norm(h)
                 row = (sol.L, sol.c, np.tensordot(h, sol.betas, axes=1), h @ sol.deltas)
                 cand = rows + [row]
-                rk = max(np.linalg.matrix_rank(np.array([row_eval(r, lam) for r in cand]))
-                         for lam in pts)
-                if rk == len(cand):
+                if _rational_rank(lambda lam, cand=cand: np.array(
+                        [row_eval(r, lam) for r in cand])) == len(cand):
                     rows, added = cand, True
                     hs.append(h)
                     break
@@ -515,16 +710,16 @@ def _sequential(M0, N0, degs, rdim, poles, sdeg, smarg, dt, Fn, det_f, lams, tol
         good = True
         for a, j in enumerate(det_f):
             seen = False
-            for (L, c, _beta, _delta), e, h in zip(rows, sd, hs, strict=True):
+            for (L, c, beta, delta), e, h in zip(rows, sd, hs, strict=True):
                 weak, strong = flags[e]
                 if not (weak[a] and strong[a].all()):
                     continue
-                G = Rvs[e][:, :, j]
-                v = h @ G
-                if np.linalg.norm(v) < 1e-3 * np.linalg.norm(G):
-                    continue
-                peak = _entry_hinf(L, c, v)
-                if all(abs(_phi(L, c, lam) @ v) >= fd_gain_tol * peak for lam in lams):
+
+                def peak(k, jj, L=L, c=c, beta=beta, delta=delta):
+                    return _row_peak(L, beta, c.ravel(), delta, P, jj)
+
+                if _combo_ok(h.reshape(1, -1), Vs[e], peak, [j], len(lams),
+                             fd_gain_tol) is not None:
                     seen = True
                     break
             if not seen:
@@ -532,12 +727,12 @@ def _sequential(M0, N0, degs, rdim, poles, sdeg, smarg, dt, Fn, det_f, lams, tol
                 break
         if not good:
             continue
-        A = sla.block_diag(*[r[0] for r in rows]) if sum(r[0].shape[0] for r in rows) else (
-            np.zeros((0, 0)))
-        nst = A.shape[0]
+        nst = sum(r[0].shape[0] for r in rows)
+        A = sla.block_diag(*[r[0] for r in rows]) if nst else np.zeros((0, 0))
+        r_ = P.M0.shape[0]
         C = np.zeros((rdim, nst))
-        B = np.zeros((nst, Fn.shape[0]))
-        D = np.zeros((rdim, Fn.shape[0]))
+        B = np.zeros((nst, r_))
+        D = np.zeros((rdim, r_))
         pos = 0
         for k, (L, c, beta, delta) in enumerate(rows):
             e = L.shape[0]
@@ -552,148 +747,44 @@ def _sequential(M0, N0, degs, rdim, poles, sdeg, smarg, dt, Fn, det_f, lams, tol
     return None
 
 
-def _hinf_entry(A, b, c, d, dt) -> float:
-    n = A.shape[0]
-    if n == 0:
-        return float(abs(d))
-    return hinfnorm(ct.ss(A, b.reshape(n, 1), c.reshape(1, n), [[d]], dt))
-
-
-def detect_flags(M0, N0, pl, Fn, faults, lams, tol: TolerancePolicy, base_dim=None):
+def _detect_flags(P: _Pencil, pl, faults, lams, tol: TolerancePolicy, base_dim=None):
     """Rank-based detectability of each fault by the degree-``len(pl)`` solution space.
 
-    ``weak[j]``: some solution has ``R_fj != 0``, i.e. adding the constraints
-    ``R_fj == 0`` lowers the solution-space dimension; ``strong[j, k]``: adding
-    ``R_fj(lam_k) = 0`` lowers it. All decisions are SVD ranks of the same
-    linear system under the tolerance policy.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> # pencil of y = [x; x], x' = -x + d: the row [1, -1] sees a sensor fault on y1
-    >>> M0 = np.array([[-1.0, 1.0], [1.0, 0.0], [1.0, 0.0]])
-    >>> N0 = np.array([[1.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
-    >>> Fn = np.array([[0.0], [1.0], [0.0]])
-    >>> weak, strong = detect_flags(M0, N0, [], Fn, [0], [0.0], TolerancePolicy())
-    >>> bool(weak[0]), bool(strong[0, 0])
-    (True, True)
+    ``weak[a]``: decoupling fault ``faults[a]`` as well lowers the solution-space
+    dimension (i.e. some solution has ``R_fj != 0``); ``strong[a, k]``: adding
+    the linear constraint ``R_fj(lam_k) = w(lam_k) g_j(lam_k) = 0`` lowers it.
+    All decisions are SVD ranks under the tolerance policy.
     """
     from tvcfdi.lti.nullspace import fault_constraints, observable_pair
 
     L, c = observable_pair(pl)
     if base_dim is None:
-        base_dim = pole_nullspace(M0, N0, pl, tol).dim
+        base_dim = pole_nullspace(P.M0, P.N0, pl, tol).dim
     weak = np.zeros(len(faults), dtype=bool)
     strong = np.zeros((len(faults), len(lams)), dtype=bool)
     if base_dim == 0:
         return weak, strong
     for a, j in enumerate(faults):
-        b = Fn[:, j]
-        dw = pole_nullspace(M0, N0, pl, tol, extra=fault_constraints(L, c, b)).dim
-        weak[a] = dw < base_dim
+        Pj = P.with_fault(j)
+        weak[a] = pole_nullspace(Pj.M0, Pj.N0, pl, tol).dim < base_dim
         if not weak[a]:
             continue
         for k, lam in enumerate(lams):
-            ds = pole_nullspace(M0, N0, pl, tol, extra=fault_constraints(L, c, b, lam)).dim
+            b = P.g_at(lam)[:, j]
+            ds = pole_nullspace(P.M0, P.N0, pl, tol, extra=fault_constraints(L, c, b, lam)).dim
             strong[a, k] = ds < base_dim
     return weak, strong
 
 
-def _select(sol, Fn, det_f, lams, rdim, fd_tol, fd_gain_tol, first=False):
-    """Choose ``h`` (rdim x q) on the solution space; None if no trial passes.
-
-    Feasibility has been established by :func:`detect_flags`; here a
-    combination is accepted when it is not degenerate relative to the
-    solution space itself (``||h G_j|| >= 1e-3 ||G_j||``) and, at each
-    frequency, ``|R_fj(lam)| >= fd_gain_tol ||R_fj||_inf``.
-    """
-    q = sol.dim
-    if q < rdim:
-        return None
-    L, c = sol.L, sol.c
-    eta = L.shape[0]
-    # r_ij = [beta_i F_j; delta_i F_j] in R^{eta+1}
-    Rv = np.concatenate([sol.betas @ Fn, sol.deltas[:, None, :] @ Fn], axis=1)  # q x (eta+1) x mf
-    phis = [_phi(L, c, lam) for lam in lams]
-    rng = np.random.default_rng(20170101)
-    best, best_score = None, -1.0
-    trials = [np.eye(q)[:rdim]] if q == rdim else []
-    trials += [rng.standard_normal((rdim, q)) for _ in range(12)]
-    for h in trials:
-        h = np.linalg.qr(h.T)[0].T if rdim > 1 else h / np.linalg.norm(h)
-        score = np.inf
-        ok = True
-        for j in det_f:
-            vj = np.einsum("kq,qe->ke", h, Rv[:, :, j])  # rdim x (eta+1)
-            coef = np.linalg.norm(Rv[:, :, j])
-            wj = np.linalg.norm(vj)
-            if coef == 0 or wj < 1e-3 * coef:
-                ok = False
-                break
-            score = min(score, wj / coef)
-            for ph in phis:
-                val = np.linalg.norm(vj @ ph)
-                peak = max(_entry_hinf(L, c, vj[k]) for k in range(rdim))
-                if val < fd_gain_tol * peak:
-                    ok = False
-                    break
-                score = min(score, val / max(peak, 1e-300))
-            if not ok:
-                break
-        if rdim > 1 and ok:
-            # rational rank of the rdim rows: rank at a few points (not used to fit anything)
-            r = 0
-            for lam in (0.37 + 1.0j, -0.11 + 2.9j, 1.7 + 0.3j):
-                ph = _phi(L, c, lam)
-                Wl = np.einsum("kq,qer,e->kr", h, np.concatenate(
-                    [sol.betas, sol.deltas[:, None, :]], axis=1), ph)
-                r = max(r, np.linalg.matrix_rank(Wl))
-            ok = r >= rdim
-        if ok and score > best_score:
-            best, best_score = h, score
-            if first:
-                break
-    del eta
-    return best
-
-
-def _select_full(Aq, Bq, Cq, Dq, Fn, det_f, lams, rdim, fd_tol, dt):
-    """Combination ``h`` of the full (stabilised) basis rows."""
-    nv = Cq.shape[0]
-    RB, RD = Bq @ Fn, Dq @ Fn
-    rng = np.random.default_rng(20170101)
-    trials = [np.eye(nv)[:rdim]] if rdim == nv else []
-    trials += [rng.standard_normal((rdim, nv)) for _ in range(12)]
-    for h in trials:
-        ok = True
-        for j in det_f:
-            n = Aq.shape[0]
-            thr = 1e3 * np.finfo(float).eps * max(1.0, np.linalg.norm(np.hstack([Aq, Bq]), 2))
-            K = controllable_basis(Aq, RB[:, j:j + 1], thr) if n else np.zeros((0, 0))
-            size = np.linalg.norm(np.concatenate([(h @ Cq @ K).ravel(), (h @ RD[:, j])]))
-            if size <= fd_tol * np.linalg.norm(np.hstack([h @ Cq, h @ Dq])):
-                ok = False
-                break
-            for lam in lams:
-                val = np.linalg.norm(h @ eval_ss(Aq, RB[:, j:j + 1], Cq, RD[:, j:j + 1], lam))
-                if val <= fd_tol * np.linalg.norm(h):
-                    ok = False
-                    break
-            if not ok:
-                break
-        if ok:
-            return h
-    return None
-
-
-def _explain_infeasible(pr, dec, det_f, freqs, lams, fnames, tol, M0, N0, degs, poles, sdeg,
-                        smarg, Fn, fd_tol, fd_gain_tol):
+def _explain_infeasible(P: _Pencil, det_f, freqs, lams, fnames, tol, degs, poles, sdeg,
+                        fd_gain_tol):
     """Raise an FDISynthesisError that names the failing fault/frequency."""
+    pr = P.pr
     eta = max(degs)
     pl = _pole_list(eta, poles, sdeg, pr.dt)
-    weak, strong = detect_flags(M0, N0, pl, Fn, det_f, lams, tol)
+    weak, strong = _detect_flags(P, pl, det_f, lams, tol)
     A, C = pr.A, pr.C
-    Bd, Dd = pr.B[:, dec], pr.D[:, dec]
+    Bd, Dd = pr.B[:, P.dec], pr.D[:, P.dec]
     for a, j in enumerate(det_f):
         fj = pr.ifa[j]
         Bfj = np.hstack([Bd, pr.B[:, [fj]]])
@@ -713,10 +804,10 @@ def _explain_infeasible(pr, dec, det_f, freqs, lams, fnames, tol, M0, N0, degs, 
                     + ("" if r1 == r0 else f" (pencil ranks {r1} vs {r0})")
                 )
     # rank tests pass: the gain criterion fails for some fault/frequency
-    sol = pole_nullspace(M0, N0, pl, tol)
+    sol = pole_nullspace(P.M0, P.N0, pl, tol)
     for j in det_f:
         for w, lam in zip(freqs, lams, strict=True):
-            if _select(sol, Fn, [j], [lam], 1, fd_tol, fd_gain_tol, first=True) is None:
+            if _select(sol, P, [j], [lam], 1, fd_gain_tol, first=True) is None:
                 plr = np.real_if_close(np.round(np.asarray(pl), 6)).tolist()
                 raise FDISynthesisError(
                     f"fault '{fnames[j]}' is not strongly detectable at frequency {w:g} with "

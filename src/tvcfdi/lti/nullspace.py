@@ -120,9 +120,10 @@ def fault_constraints(L: np.ndarray, c: np.ndarray, b: np.ndarray, lam=None) -> 
     (2, 4)
     """
     eta = L.shape[0]
-    b = np.asarray(b, dtype=float).ravel()
+    b = np.asarray(b).ravel()
     r = b.size
     if lam is None:
+        b = b.real.astype(float)
         rows = np.zeros((eta + 1, eta * r + r))
         for e in range(eta):
             rows[e, e * r : (e + 1) * r] = b
@@ -130,7 +131,7 @@ def fault_constraints(L: np.ndarray, c: np.ndarray, b: np.ndarray, lam=None) -> 
         return rows
     phi = (c @ np.linalg.inv(lam * np.eye(eta) - L)).ravel() if eta else np.zeros(0)
     row = np.concatenate([np.kron(phi, b), b.astype(complex)])
-    if abs(np.imag(lam)) == 0 and np.allclose(row.imag, 0):
+    if not np.any(row.imag):
         return row.real.reshape(1, -1)
     return np.vstack([row.real, row.imag])
 
@@ -184,7 +185,7 @@ def pole_nullspace(M0, N0, poles, tol: TolerancePolicy | None = None,
     else:
         blocks.append(M0.T)
     blocks.append(np.hstack([np.zeros((k, nb)), N0.T]))
-    K = np.vstack(blocks)
+    K = np.vstack(blocks) if blocks else np.zeros((0, nb + r))
     ref = max(np.linalg.norm(np.hstack([M0, N0]), 2), np.linalg.norm(L, 2) if eta else 0.0)
     if extra is not None and len(extra):
         ex = np.atleast_2d(np.asarray(extra, dtype=float))
@@ -192,9 +193,11 @@ def pole_nullspace(M0, N0, poles, tol: TolerancePolicy | None = None,
         keep = nrm > 0
         ex = ex[keep] / nrm[keep, None] * max(ref, 1.0)
         K = np.vstack([K, ex])
-    _, s, vt = np.linalg.svd(K, full_matrices=True)
-    thr = tol.threshold(ref, max(K.shape))
-    rank = int(np.sum(s > thr))
+    if K.shape[0] == 0:
+        vt, rank = np.eye(K.shape[1]), 0
+    else:
+        _, s, vt = np.linalg.svd(K, full_matrices=True)
+        rank = int(np.sum(s > tol.threshold(ref, max(K.shape))))
     X = vt[rank:]  # q x (nb + r)
     q = X.shape[0]
     betas = X[:, :nb].reshape(q, eta, r)
