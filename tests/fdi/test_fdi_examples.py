@@ -249,3 +249,13 @@ def test_tvc_case2_strong_signatures_are_achievable_specifications():
 
     assert detectable_faults(m).tolist() == [True, True, True]
     assert detectable_faults(m, fd_freq=0.0).tolist() == [True, False, True]
+
+
+def test_fault_through_an_integrator_is_strongly_detectable_at_dc():
+    # x1' = u, x2' = f, y = x: r = y2 sees f through 1/s (unbounded DC gain)
+    G = ct.ss(np.zeros((2, 2)), np.eye(2), np.eye(2), np.zeros((2, 2)), inputs=["u", "f"])
+    m = fdimodset(G, controls=["u"], faults=["f"])
+    Q, R, info = efdsyn(m, fd_freq=0.0, sdeg=-1.0)
+    assert info.order == 0 and info.S.astype(int).tolist() == [[1]]
+    np.testing.assert_allclose(np.linalg.eigvals(R.sys.A), [0.0], atol=1e-12)
+    assert fdigenspec(m, fd_freq=0.0).tolist() == [[1]]

@@ -306,7 +306,13 @@ class _Pencil:
         nuc = self.A_uc.shape[0]
         if nuc == 0:
             return self.Fc.astype(complex)
-        return self.Fc + self.H @ np.linalg.solve(lam * np.eye(nuc) - self.A_uc, self.Fuc)
+        M = lam * np.eye(nuc) - self.A_uc
+        if np.linalg.cond(M) > 1e12:
+            # lam is a pole of the part excited only by faults/noise: the fault gain is
+            # unbounded there; evaluate next to it (only its direction matters)
+            lam = lam + 1e-6 * max(1.0, abs(lam)) * (1 + 1j)
+            M = lam * np.eye(nuc) - self.A_uc
+        return self.Fc + self.H @ np.linalg.solve(M, self.Fuc)
 
     def with_fault(self, j: int) -> _Pencil:
         """Pencil that also decouples fault ``j`` (for the weak-detection dimension test)."""
@@ -587,9 +593,14 @@ def _combo_ok(h, V, peak_fn, det_f, nlam, fd_gain_tol):
             best = 0.0
             for k in range(h.shape[0]):
                 peak = peak_fn(k, j)
-                if not np.isfinite(peak) or peak <= 0:
+                vals = np.abs(vj[k, V.shape[2] - nlam :])
+                if not np.isfinite(peak):
+                    # unbounded gain (a pole on the stability boundary excited by f_j)
+                    r = 1.0 if vals.min() > 0 else 0.0
+                elif peak <= 0:
                     continue
-                r = np.abs(vj[k, V.shape[2] - nlam :]).min() / peak
+                else:
+                    r = vals.min() / peak
                 best = max(best, r)
             if best < fd_gain_tol:
                 return None
