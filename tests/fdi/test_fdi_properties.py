@@ -271,3 +271,17 @@ def _check_full_basis(seed):
 @given(st.integers(0, 2**31 - 1))
 def test_full_and_simple_basis_filters(seed):
     _check_full_basis(seed)
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**31 - 1))
+def test_nullspace_routes_agree(seed):
+    rng, m = _plant(seed)
+    S, _, _, least = _feasible_rows(rng, m)
+    if S.shape[0] == 0:
+        return
+    for route in (True, False):
+        Qs, Rs, infos = efdisyn(m, S, poles=POLES, nullspace=route)
+        assert [i.order for i in infos] == least.tolist()
+        for R, row in zip(Rs, S, strict=True):
+            np.testing.assert_array_equal(fditspec(R).astype(int)[0], row)
