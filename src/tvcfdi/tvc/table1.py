@@ -5,8 +5,9 @@ model is handed to the generic FDI analysis (:func:`tvcfdi.fdi.fdigenspec`,
 :func:`tvcfdi.fdi.fdichkspec`), which decides from the system pencil which fault signatures a
 stable proper residual generator can achieve while decoupling ``v_q`` and ``d`` exactly:
 
-* ``detectable``: some achievable signature contains the fault (Eq. 24);
-* ``strongly_detectable``: the same with the DC gain required nonzero, Omega = {0} (Eqs. 25-26);
+* ``detectable``: some residual decoupled from ``v_q`` and ``d`` sees the fault (Eq. 24);
+* ``strongly_detectable``: some such residual has a nonzero DC gain to the fault, Omega = {0}
+  (Eqs. 25-26), whatever it does with the other faults;
 * ``isolable``: the unit signature of the fault is achievable, i.e. a residual sees it and
   is decoupled from every other fault;
 * ``strongly_isolable``: the same at DC.
@@ -26,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tvcfdi.fdi import fdichkspec, fdigenspec, fdimodset
+from tvcfdi.fdi.analysis import detectable_faults
 from tvcfdi.tvc.model import CASES, synthesis_model
 from tvcfdi.tvc.params import ParameterSet
 
@@ -107,12 +109,14 @@ def analyze_case(params: ParameterSet, case: str, *, disturbance: str = "motor",
     identity = np.eye(n_f, dtype=int)
     rdims, _, leastorders = fdichkspec(model, identity, fd_freq=0.0)
 
+    detectable = detectable_faults(model)
+    strongly_detectable = detectable_faults(model, fd_freq=0.0)
     per_fault = {}
     for j, name in enumerate(spec.faults):
         unit = [int(k == j) for k in range(n_f)]
         per_fault[name] = {
-            "detectable": any(r[j] for r in weak),
-            "strongly_detectable": any(r[j] for r in strong),
+            "detectable": bool(detectable[j]),
+            "strongly_detectable": bool(strongly_detectable[j]),
             "isolable": unit in weak,
             "strongly_isolable": unit in strong,
         }
