@@ -63,6 +63,8 @@ class CaseAnalysis:
     strong_signatures: list[list[int]]
     identity_rdims: list[int]
     identity_orders: list[int]
+    disturbance: str = "motor"
+    back_emf: bool = False
     paper: dict[str, object] = field(default_factory=dict)
     disagreements: list[str] = field(default_factory=list)
 
@@ -134,6 +136,7 @@ def analyze_case(params: ParameterSet, case: str, *, disturbance: str = "motor",
         isolability=isolability, achievable_signatures=weak, strong_signatures=strong,
         identity_rdims=[int(r) for r in np.ravel(rdims)],
         identity_orders=[int(o) for o in np.ravel(leastorders)],
+        disturbance=disturbance, back_emf=back_emf,
         paper=dict(PAPER_TABLE1.get(case, {})),
     )
     row.disagreements = explain_disagreements(row)
@@ -151,18 +154,35 @@ def analyze(params: ParameterSet, *, disturbance: str = "motor",
 
 # --- explanations -------------------------------------------------------------------------
 
-def _why_not_strong(fault: str, outputs: list[str], faults: list[str]) -> str:
-    """One line of physics for a fault that is seen only transiently."""
-    has_theta = "theta_m" in outputs
-    trusted_force = "F_e" in outputs and "F_e" not in faults
-    if fault == "y_a" and not has_theta and not trusted_force:
+def _why_weak_only(fault: str, row: CaseAnalysis) -> str:
+    """One line of physics for a fault seen only transiently (not at DC)."""
+    has_theta = "theta_m" in row.outputs
+    trusted_force = "F_e" in row.outputs and "F_e" not in row.faults
+    if fault == "y_a" and not has_theta:
+        if trusted_force and row.disturbance == "nozzle":
+            return ("with d at the gimbal the nozzle equation carries the unknown load, so F_e no "
+                    "longer pins y_a statically; only omega_m = s y_a / L_g is left, and that "
+                    "derivative wipes out a constant bias")
         return ("without theta_m or a trusted F_e, y_a is tied to the other sensors only by "
                 "omega_m = s y_a / L_g, and that derivative wipes out a constant bias")
-    if fault == "omega_m" and not has_theta:
-        return ("omega_m is compared with the derivative of a position, so its bias shows at "
-                "DC only through the integral relation")
     return (f"every residual that sees f_{fault} does so through a zero at s = 0 of the "
             "decoupled fault channel")
+
+
+def _why_not_isolable(fault: str, row: CaseAnalysis) -> str:
+    """One line of physics for a fault that no residual can single out."""
+    has_theta = "theta_m" in row.outputs
+    if fault == "i_q" and row.back_emf:
+        return ("with back-EMF the current equation contains k_t omega_m, so every current "
+                "residual also sees f_omega_m")
+    if fault in ("omega_m", "y_a") and not has_theta:
+        if "F_e" in row.faults or "F_e" not in row.outputs:
+            return ("without theta_m (or a trusted F_e) omega_m and y_a are related only to each "
+                    "other, omega_m = s y_a / L_g, so their faults cannot be told apart")
+    if fault == "F_e" and not has_theta:
+        return ("a monitored F_e is compared with y_a through the nozzle equation, and y_a is "
+                "itself monitored: no trusted signal is left to separate them")
+    return f"no residual decoupled from the other faults sees f_{fault}"
 
 
 def explain_disagreements(row: CaseAnalysis) -> list[str]:
@@ -180,29 +200,28 @@ def explain_disagreements(row: CaseAnalysis) -> list[str]:
     p_strong = paper.get("strong_detectability")
     if p_strong is None:
         lines.append("strong detectability: the paper's cell is empty; computed "
-                     f"{row.strong_detectability} (the trusted theta_m gives each monitored "
-                     "sensor a static or DC-sensitive comparison)"
-                     if row.strong_detectability else
-                     "strong detectability: the paper's cell is empty; computed False")
+                     f"{row.strong_detectability}"
+                     + (" (the trusted theta_m gives each monitored sensor a static or "
+                        "DC-sensitive comparison)" if row.strong_detectability else ""))
     elif p_strong != row.strong_detectability:
         weak_only = [f for f, v in row.per_fault.items()
                      if v["detectable"] and not v["strongly_detectable"]]
-        reasons = "; ".join(f"{f}: {_why_not_strong(f, row.outputs, row.faults)}"
-                            for f in weak_only) or "see the strong signatures"
+        reasons = "; ".join(f"{f}: {_why_weak_only(f, row)}" for f in weak_only)
         lines.append(f"strong detectability: computed {row.strong_detectability}, paper "
                      f"{p_strong}; {reasons}")
     p_iso = paper.get("isolability")
     if p_iso is not None and p_iso != row.isolability:
         isolable = [f for f, v in row.per_fault.items() if v["isolable"]]
-        if row.isolability == "weak" and p_iso == "none":
-            why = ""
-            if "i_q" in isolable:
-                why = ("the current residual i_q - v_q/(L_m s + R_m) needs neither theta_m nor "
-                       "the mechanics, so f_i_q stays isolable; the paper's 'No' means S = I "
-                       "is out of reach")
-            lines.append(f"isolability: computed weak (isolable: {isolable}), paper none; {why}"
-                         .rstrip("; "))
-        else:
-            lines.append(f"isolability: computed {row.isolability} (isolable: {isolable}), "
-                         f"paper {p_iso}")
+        reasons = []
+        for f, v in row.per_fault.items():
+            if not v["isolable"]:
+                reasons.append(f"{f}: {_why_not_isolable(f, row)}")
+            elif not v["strongly_isolable"]:
+                reasons.append(f"{f}: isolable only transiently, {_why_weak_only(f, row)}")
+        if row.isolability == "weak" and p_iso == "none" and "i_q" in isolable:
+            reasons.insert(0, "the current residual i_q - v_q/(L_m s + R_m) needs neither "
+                           "theta_m nor the mechanics, so f_i_q stays isolable; the paper's "
+                           "'No' means S = I is out of reach")
+        lines.append(f"isolability: computed {row.isolability} (isolable: {isolable}), paper "
+                     f"{p_iso}; " + "; ".join(reasons))
     return lines
