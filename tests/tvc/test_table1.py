@@ -27,11 +27,17 @@ def _G(A, B, C, D, s):
 
 # The DC limit of a rational left nullspace basis N(s) of G_d is the limit of the pointwise null
 # space of G_d(eps): at eps = 0 itself the pointwise kernel is larger wherever G_d has a zero at
-# DC (case 2: omega_m = s theta_m), so a plain rank test at s = 0 would be wrong there.
-EPS = 1e-9
-# N(eps) G_f(eps) is O(eps) for a true DC zero and O(k_e / (k_s L_a^2)) = 5e-4 for the weakest
-# true DC gain of these cases (y_a through the soft gimbal in case 3).
-DC_ZERO = 1e-6
+# DC (case 2: omega_m = s theta_m), so a plain rank test at s = 0 would be wrong there. A true
+# DC zero of N(eps) G_f(eps) shrinks in proportion to eps; a true DC gain does not, however small
+# it is (omega_m in case 3 with the load at the gimbal is seen at DC only through the motor's
+# viscous friction b_a, a relative gain of 1.5e-8). So the test compares two eps a decade
+# apart instead of thresholding one value.
+EPS = (1e-7, 1e-8)  # below 1e-9 the pointwise SVD reaches round-off (tested down to 1e-11)
+
+
+def _dc_gain_persists(N_of, g_of) -> bool:
+    first, second = (np.linalg.norm(N_of(e) @ g_of(e)) / np.linalg.norm(g_of(e)) for e in EPS)
+    return second > 0.5 * first and second > 1e-13
 
 
 def _oracle(case: str, disturbance: str = "motor"):
@@ -54,10 +60,14 @@ def _oracle(case: str, disturbance: str = "motor"):
         rank = _normal_rank(A, B[:, decoupled], C, D[:, decoupled])
         both = [*decoupled, j]
         weak = _normal_rank(A, B[:, both], C, D[:, both]) > rank
-        U = np.linalg.svd(_G(A, B[:, decoupled], C, D[:, decoupled], EPS))[0]
-        N = U[:, rank:].conj().T
-        g = _G(A, B[:, [j]], C, D[:, [j]], EPS)
-        return weak, weak and np.linalg.norm(N @ g) / np.linalg.norm(g) > DC_ZERO
+        def N_of(eps):
+            U = np.linalg.svd(_G(A, B[:, decoupled], C, D[:, decoupled], eps))[0]
+            return U[:, rank:].conj().T
+
+        def g_of(eps):
+            return _G(A, B[:, [j]], C, D[:, [j]], eps)
+
+        return weak, weak and _dc_gain_persists(N_of, g_of)
 
     flags = {}
     for name in faults:
@@ -79,7 +89,7 @@ def test_per_fault_flags_match_rank_oracle(params, case):
     assert analyze_case(params, case).per_fault == _oracle(case)
 
 
-@pytest.mark.parametrize("case", ["case1", "case2", "case4"])
+@pytest.mark.parametrize("case", list(CASES))
 def test_per_fault_flags_match_rank_oracle_nozzle_disturbance(params, case):
     row = analyze_case(params, case, disturbance="nozzle")
     assert row.per_fault == _oracle(case, "nozzle")
