@@ -50,10 +50,21 @@ def user_errors(func):
     def wrapper(*args, **kwargs):
         try:
             return func(*args, **kwargs)
+        except typer.Exit:
+            raise  # click's Exit is a RuntimeError: let deliberate exits through untouched
         except InputError as error:
             _fail(str(error))
         except ValueError as error:
             _fail(f"{func.__name__.replace('_cmd', '')}: {error}")
+        except OSError as error:
+            # a path the user gave cannot be read or written (a folder, no permission...)
+            target = f" '{error.filename}'" if error.filename else ""
+            _fail(f"{func.__name__.replace('_cmd', '')}: cannot use{target}: "
+                  f"{error.strerror or error}")
+        except RuntimeError as error:
+            _console(stderr=True).print(f"[bold red]failed:[/] {escape(str(error))}",
+                                        soft_wrap=True)
+            raise typer.Exit(1) from None
 
     return wrapper
 
@@ -169,7 +180,7 @@ def model_cmd(
               + ", ".join(sys_.input_labels) + "; outputs: " + ", ".join(sys_.output_labels))
 
     eig = Table(title="Eigenvalues", title_justify="left")
-    for col in ("eigenvalue [1/s]", "|lambda| [rad/s]", "f [Hz]", "damping"):
+    for col in ("eigenvalue (1/s)", "|lambda| (rad/s)", "f (Hz)", "damping"):
         eig.add_column(col, justify="right")
     for lam in sorted(np.linalg.eigvals(sys_.A), key=lambda z: (abs(z), -z.imag)):
         if lam.imag < 0:
@@ -196,6 +207,9 @@ def model_cmd(
     _print_budgets(out, p)
 
 
+DISPLAY_CUTOFF = 1e-7
+
+
 def _tf_text(num: np.ndarray, den: np.ndarray) -> str:
     def poly(c: np.ndarray) -> str:
         terms = []
@@ -215,8 +229,9 @@ def _tf_text(num: np.ndarray, den: np.ndarray) -> str:
 def _residual_rows(q) -> list[tuple[str, str]]:
     """Nonzero entries of a one-output filter as transfer functions, for display only.
 
-    Coefficients below 1e-9 of the row's largest are round-off from the orthogonal reductions
-    and are not printed (the filter file keeps every digit).
+    Coefficients below DISPLAY_CUTOFF of the row's largest are round-off of the synthesis on
+    this badly scaled plant (its entries span 1e-4 to 1e8) and are not printed; the filter file
+    keeps every digit.
     """
     import control as ct
 
@@ -226,7 +241,7 @@ def _residual_rows(q) -> list[tuple[str, str]]:
     dens = [np.atleast_1d(np.ravel(tf.den[0][j])).astype(float) for j in range(q.ninputs)]
     scale = max(float(np.abs(n).max()) for n in nums) or 1.0
     for j, name in enumerate(q.input_labels):
-        num = np.where(np.abs(nums[j]) < 1e-9 * scale, 0.0, nums[j])
+        num = np.where(np.abs(nums[j]) < DISPLAY_CUTOFF * scale, 0.0, nums[j])
         if not num.any():
             continue
         num = np.trim_zeros(num, "f")
@@ -305,9 +320,9 @@ def synthesize_cmd(
     case: Annotated[str, typer.Option(help="Table 1 configuration, case1 ... case5.")] = "case1",
     params: ParamsOption = None,
     poles: Annotated[str, typer.Option(
-        help="Filter poles [rad/s], comma separated; complex as -5+3j,-5-3j.")] = "-10",
+        help="Filter poles in rad/s, comma separated; complex as -5+3j,-5-3j.")] = "-10",
     rate: Annotated[float | None, typer.Option(
-        help="Sample rate [Hz] of the discrete bank.", show_default="current-loop rate")] = None,
+        help="Sample rate of the discrete bank, Hz.", show_default="current-loop rate")] = None,
     method: Annotated[str, typer.Option(help="Discretisation: tustin or zoh.")] = "tustin",
     out_file: Annotated[Path | None, typer.Option(
         "--out", help="Filter file to write.", show_default="filters_<case>.json")] = None,
@@ -329,13 +344,47 @@ def synthesize_cmd(
     try:
         bank = design_bank(p, case, poles=pole_list, rate=rate, method=method)
     except FDISynthesisError as error:
-        raise ValueError(f"the identity specification is not achievable for {case}: {error}. "
-                         "Run 'tvcfdi analyze' to see which signatures are") from None
+        raise ValueError(str(error)) from None
     target = out_file or Path(f"filters_{case}.json")
-    target.parent.mkdir(parents=True, exist_ok=True)
-    save_bank(bank, target)
-    _print_bank(_console(), bank, p.name)
-    _console().print(f"wrote {target}")
+    try:
+        if target.is_dir():
+            raise IsADirectoryError(21, "is a folder; give a file name", str(target))
+        target.parent.mkdir(parents=True, exist_ok=True)
+        save_bank(bank, target)
+    except OSError as error:
+        raise ValueError(f"--out '{target}' cannot be written: {error.strerror or error}") \
+            from None
+    out = _console()
+    _print_bank(out, bank, p.name)
+    for note in _design_notes(bank, pole_list, p):
+        out.print(f"[yellow]note:[/] {escape(note)}", soft_wrap=True)
+    out.print(f"wrote {target}")
+
+
+def _design_notes(bank, requested: list[complex], params) -> list[str]:
+    """What the user asked for but did not get, and rates that defeat the current residual."""
+    notes = []
+    used: set[complex] = set()
+    for r in bank.residuals:
+        for z in r.poles:
+            # repeated poles move by ~eps^(1/k) under round-off: 1e-4 covers a triple pole
+            match = [q for q in requested if abs(q - z) <= 1e-4 * max(1.0, abs(q))]
+            if match:
+                used.update(match)
+            else:
+                notes.append(f"{r.name}: pole {_show_pole(z)} is not among the requested poles "
+                             f"(an order-{r.order} filter cannot take "
+                             f"{', '.join(_show_pole(q) for q in requested)} as asked)")
+    unused = [q for q in requested if q not in used]
+    if unused and not notes and any(r.order for r in bank.residuals):
+        notes.append("poles not used by any filter (the least-order filters need fewer): "
+                     + ", ".join(_show_pole(q) for q in unused))
+    rate = 1.0 / bank.sample_time
+    if rate < params.controller.current_rate:
+        notes.append(f"the bank runs at {rate:g} Hz, slower than the current loop "
+                     f"({params.controller.current_rate:g} Hz) that changes v_q: the current "
+                     "residual will see the voltage aliased (README, 'The case-1 residual bank')")
+    return notes
 
 
 def _print_bank(out: Console, bank, params_name: str) -> None:
@@ -348,7 +397,8 @@ def _print_bank(out: Console, bank, params_name: str) -> None:
         for name, text in _residual_rows(r.sys):
             out.print(f"    from {name:8s} {escape(text)}", soft_wrap=True)
     total = sum(r.order for r in bank.residuals)
-    out.print(f"\ntotal order {total}; structure matrix (rows residuals, columns "
+    out.print(f"\n(coefficients below {DISPLAY_CUTOFF:g} of a residual's largest not shown)")
+    out.print(f"total order {total}; structure matrix (rows residuals, columns "
               f"{', '.join(bank.faults)}):")
     for row in np.asarray(bank.structure_matrix, dtype=int):
         out.print("    " + " ".join(str(v) for v in row))

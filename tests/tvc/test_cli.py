@@ -90,8 +90,8 @@ def test_bad_file_gives_one_paragraph_and_exit_2(tmp_path, old, new, expect, com
         assert result.exit_code == 0 and "FAIL" in result.output
         return
     assert result.exit_code == 2, result.output
+    assert isinstance(result.exception, SystemExit)  # a clean exit, not an escaped exception
     assert expect in result.output and str(path) in result.output
-    assert "Traceback" not in result.output
     error_text = result.output[result.output.index("error:"):].strip()
     assert "\n" not in error_text, "one paragraph"
 
@@ -160,7 +160,8 @@ def test_synthesize_writes_a_loadable_filter_file(tmp_path):
 def test_synthesize_bad_input_exit_2(tmp_path, args, expect):
     result = _run("synthesize", *args, "--out", str(tmp_path / "f.json"))
     assert result.exit_code == 2, result.output
-    assert expect in result.output and "Traceback" not in result.output
+    assert isinstance(result.exception, SystemExit)
+    assert expect in result.output
     assert not (tmp_path / "f.json").exists()
 
 
@@ -173,3 +174,25 @@ def test_filter_file_wrong_version_or_params_exit_2(tmp_path):
     old.write_text(out.read_text().replace('"format_version": 1', '"format_version": 0'))
     stale = _run("filter", "show", str(old))
     assert stale.exit_code == 2 and "format_version" in stale.output
+
+
+@pytest.mark.parametrize("target", ["folder", "under_a_file"])
+def test_synthesize_unwritable_out_exit_2(tmp_path, target):
+    blocker = tmp_path / "file.txt"
+    blocker.write_text("x")
+    out = tmp_path if target == "folder" else blocker / "bank.json"
+    result = _run("synthesize", "--out", str(out))
+    assert result.exit_code == 2 and isinstance(result.exception, SystemExit), result.output
+    assert "cannot be written" in result.output and str(out) in result.output
+
+
+def test_synthesize_says_when_poles_cannot_be_placed_as_asked(tmp_path):
+    result = _run("synthesize", "--poles=-5+3j,-5-3j", "--out", str(tmp_path / "f.json"))
+    assert result.exit_code == 0, result.output
+    assert "note:" in result.output and "cannot take" in result.output
+
+
+def test_synthesize_warns_about_a_slow_bank(tmp_path):
+    result = _run("synthesize", "--rate", "1000", "--out", str(tmp_path / "f.json"))
+    assert result.exit_code == 0
+    assert "aliased" in result.output

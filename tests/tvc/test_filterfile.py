@@ -256,6 +256,7 @@ BAD = [
     ("controls_all", _set(("controls",)), list(INPUTS), "'controls'", "at least one measured"),
     ("inputs_duplicate", _set(("inputs", 4)), "theta_m", "inputs[4]", "unique"),
     ("hash_form", _set(("params_hash",)), "abc", "'params_hash'", "64 lower-case hex"),
+    ("unknown_case", _set(("case",)), "case9", "'case'", "Table 1 cases"),
     ("empty_residuals", _set(("residuals",)), [], "'residuals'", "non-empty"),
     ("poles_requested", _set(("poles_requested",)), [[1.0, 0.0]], "poles_requested[0]",
      "negative real part"),

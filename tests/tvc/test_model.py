@@ -133,6 +133,41 @@ def test_stroke_in_mm_gives_same_transfer_functions_after_scaling(params):
     np.testing.assert_allclose(Gmm[:, :, 2], Gm[:, :, 2], rtol=0, atol=0)
 
 
+def _in_millimetre_units(params):
+    """The same physics in the consistent unit system mm, kg, s (so force in mN, torque in
+    mN mm = 1e-6 N m, voltage in uV, resistance in uOhm, inductance in uH)."""
+    L, F = 1e3, 1e3          # length and force factors
+    T = F * L                # torque, energy; also inertia (kg m^2 -> kg mm^2) and voltage
+    m, tr, c, n, nl = (params.motor, params.transmission, params.compliance, params.nozzle,
+                       params.nonlinear)
+    return params.model_copy(update={
+        "motor": m.model_copy(update={"R_m": m.R_m * T, "L_m": m.L_m * T, "k_t": m.k_t * T,
+                                      "flux": m.flux * T, "J_r": m.J_r * T, "b_a": m.b_a * T}),
+        "transmission": tr.model_copy(update={"lead": tr.lead * L, "J_screw": tr.J_screw * T}),
+        "compliance": c.model_copy(update={"k_s": c.k_s * F / L, "c_s": c.c_s * F / L}),
+        "nozzle": n.model_copy(update={"J_e": n.J_e * T, "L_e": n.L_e * L, "k_e": n.k_e * T,
+                                       "b_e": n.b_e * T, "L_a": n.L_a * L}),
+        "nonlinear": nl,
+    })
+
+
+@pytest.mark.parametrize("disturbance", ["motor", "nozzle"])
+def test_dimensional_consistency_in_millimetre_units(params, disturbance):
+    # Every equation must hold in any consistent unit system: rebuilt from mm-kg-s values, the
+    # model must give the SI transfer functions rescaled at its inputs and outputs. A
+    # dimensional slip (M_e L_e for M_e L_e^2, a missing L_g) breaks this.
+    outputs = list(SENSORS)
+    si = synthesis_model(params, outputs=outputs, faults=outputs, disturbance=disturbance)
+    mm = synthesis_model(_in_millimetre_units(params), outputs=outputs, faults=outputs,
+                         disturbance=disturbance)
+    out_scale = np.diag([1.0, 1.0, 1e3, 1.0, 1e3])           # rad, rad/s, mm, A, mN
+    in_scale = np.diag([1e6, 1e6, 1.0, 1.0, 1e3, 1.0, 1e3])  # uV, mN mm, faults as outputs
+    for w in [0.0, 0.7, 30.0, 427.0, 5e3]:
+        expected = out_scale @ si(1j * w) @ np.linalg.inv(in_scale)
+        np.testing.assert_allclose(mm(1j * w), expected, rtol=1e-9,
+                                   atol=1e-12 * np.abs(expected).max())
+
+
 def test_parallel_axis_term_not_the_paper_slip(params):
     # Moving mass outward at constant J_e must raise the inertia by M_e L_e^2, not M_e L_e.
     far = _with(params, nozzle={"L_e": 2 * params.nozzle.L_e})

@@ -234,3 +234,27 @@ def test_all_problems_reported_together(tmp_path, raw_params):
     err = _error_for(tmp_path, raw_params)
     assert len(err.problems) == 2
     assert "motor.R_m" in str(err) and "nozzle.k_e" in str(err)
+
+
+def test_gear_ratio_needs_lead(tmp_path, raw_params):
+    del raw_params["transmission"]["lead"]
+    raw_params["transmission"]["L_g"] = {"value": 8e-4, "source": "x"}
+    raw_params["transmission"]["gear_ratio"] = {"value": 1.3, "source": "x"}
+    assert "'gear_ratio' needs 'lead'" in str(_error_for(tmp_path, raw_params))
+
+
+def test_controller_bandwidths_must_nest(tmp_path, raw_params):
+    raw_params["controller"]["speed_bandwidth"]["value"] = 900.0
+    raw_params["controller"]["current_bandwidth"]["value"] = 800.0
+    assert "must nest" in str(_error_for(tmp_path, raw_params))
+
+
+def test_sources_key_is_reserved(tmp_path, raw_params):
+    raw_params["sources"] = {"motor.R_m": "x"}
+    assert "'sources' is reserved" in str(_error_for(tmp_path, raw_params))
+
+
+def test_load_friction_coefficient_below_one(tmp_path, raw_params):
+    raw_params["nonlinear"]["load_friction_coefficient"]["value"] = 1.0
+    err = _error_for(tmp_path, raw_params)
+    assert "nonlinear.load_friction_coefficient" in str(err) and "less than 1" in str(err)

@@ -14,12 +14,17 @@ from collections.abc import Sequence
 import control as ct
 import numpy as np
 
-from tvcfdi.fdi import efdisyn, fdimodset
+from tvcfdi.fdi import FDISynthesisError, efdisyn, fdichkspec, fdimodset
 from tvcfdi.tvc.filterfile import FilterBank
 from tvcfdi.tvc.model import CASES, synthesis_model
 from tvcfdi.tvc.params import ParameterSet
 
 DEFAULT_POLES = (-10.0,)
+
+
+class NumericalSynthesisError(RuntimeError):
+    """The specification is achievable (the structural analysis says so) but the numerical
+    synthesis failed its own checks: a defect or a limit of the numerics, not of the input."""
 
 
 def check_poles(poles: Sequence[complex]) -> list[complex]:
@@ -93,6 +98,8 @@ def design_bank(
     ------
     tvcfdi.fdi.FDISynthesisError
         If the specification is not achievable for this case (e.g. the identity in case 2).
+    NumericalSynthesisError
+        If it is achievable but the numerical synthesis fails its own checks.
     ValueError
         For an unknown case, bad poles, or a rate below twice the fastest filter pole.
 
@@ -117,7 +124,19 @@ def design_bank(
     if structure is None:
         structure = np.eye(len(faults), dtype=int)
     structure = np.atleast_2d(np.asarray(structure, dtype=int))
-    Qs, _, infos = efdisyn(model, structure, poles=poles, fd_freq=0.0)
+    try:
+        Qs, _, infos = efdisyn(model, structure, poles=poles, fd_freq=0.0)
+    except FDISynthesisError as error:
+        rdims, _, _ = fdichkspec(model, structure, fd_freq=0.0)
+        infeasible = [i for i, r in enumerate(np.ravel(rdims)) if r <= 0]
+        if infeasible:
+            raise FDISynthesisError(
+                f"the specification is not achievable for {case}: rows {infeasible} of "
+                f"{structure.tolist()} have no residual generator ({error}); run "
+                "'tvcfdi analyze' to see the achievable signatures") from None
+        raise NumericalSynthesisError(
+            f"{case}: every row of {structure.tolist()} is achievable, but the numerical "
+            f"synthesis failed: {error}") from None
     names = [f"r_{spec.faults[int(np.argmax(row))]}" if row.sum() == 1 else f"r{i + 1}"
              for i, row in enumerate(structure)]
     filters = [ct.ss(q.sys.A, q.sys.B, q.sys.C, q.sys.D) for q in Qs]

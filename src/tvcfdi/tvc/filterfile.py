@@ -67,6 +67,7 @@ import numpy as np
 from tvcfdi import __version__
 from tvcfdi.errors import MISSING, InputError, Problem
 from tvcfdi.fdi.evaluation import ResidualGenerator, discretize
+from tvcfdi.tvc.model import CASES
 
 if TYPE_CHECKING:
     from tvcfdi.tvc.params import ParameterSet
@@ -393,6 +394,12 @@ def _make_filter(name: str, A: Any, B: Any, C: Any, D: Any, Ad: Any, Bd: Any, Cd
 # --------------------------------------------------------------------------- rules
 
 
+def _case_problems(case: object) -> list[Problem]:
+    if isinstance(case, str) and case and case not in CASES:
+        return [Problem("case", case, f"must be one of the Table 1 cases {list(CASES)}")]
+    return []
+
+
 def _bank_problems(bank: FilterBank) -> list[Problem]:
     """Every rule of a constructed bank (the checks shared with :func:`load_bank`)."""
     problems: list[Problem] = []
@@ -401,6 +408,7 @@ def _bank_problems(bank: FilterBank) -> list[Problem]:
         v = getattr(bank, key)
         if not isinstance(v, str) or not v:
             add(Problem(key, v, "must be a non-empty string"))
+    problems += _case_problems(bank.case)
     if not isinstance(bank.params_hash, str) or not _HASH.match(bank.params_hash):
         add(Problem("params_hash", bank.params_hash,
                     "must be 64 lower-case hex digits (ParameterSet.content_hash())"))
@@ -843,6 +851,8 @@ def load_bank(path: str | os.PathLike[str], params: ParameterSet | None = None) 
     for key in ("case", "params_name"):
         if key in data and (not isinstance(data[key], str) or not data[key]):
             add(Problem(key, data[key], "must be a non-empty string"))
+    if isinstance(data.get("case"), str) and data["case"]:
+        problems += _case_problems(data["case"])
     if "created_by" in data and not isinstance(data["created_by"], str):
         add(Problem("created_by", data["created_by"], "must be a string"))
     h = get("params_hash")
