@@ -188,26 +188,6 @@ def test_tvc_case5_signatures():
     assert is_strongly_isolable(m, freqs=[0.0], poles=[-10])
 
 
-def test_strong_detection_gain_threshold_depends_on_poles():
-    # y_b = f - 0.995 x, x' = -x + u + f: after removing u, R_f = (s + 0.005)/(s - p) (p the
-    # filter pole): DC gain / peak gain = 0.005/|p| for |p| >= 0.005
-    G = ct.ss([[-1.0]], [[1.0, 1.0, 0.0]], [[0.0], [-0.995]],
-              [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]], inputs=["u", "f", "d"],
-              outputs=["y_a", "y_b"])
-    m = fdimodset(G, controls=["u"], faults=["f"], disturbances=["d"])
-    with pytest.raises(FDISynthesisError, match=r"fault 'f' is not strongly detectable at "
-                       r"frequency 0 with fd_gain_tol=0.01"):
-        efdsyn(m, poles=[-1.0], fd_freq=0.0)
-    assert fdigenspec(m, fd_freq=0.0, poles=[-1.0]).shape == (0, 1)
-    Q, R, info = efdsyn(m, poles=[-0.1], fd_freq=0.0)  # ratio 0.05
-    assert info.S.astype(int).tolist() == [[1]]
-    assert fdigenspec(m, fd_freq=0.0, poles=[-0.1]).tolist() == [[1]]
-    dc = abs(complex(eval_sys(R.sys, 0.0)[0, 0]))
-    assert dc == pytest.approx(0.05, rel=1e-6)  # normalised to unit peak gain
-    Q, R, info = efdsyn(m, poles=[-1.0], fd_freq=0.0, fd_gain_tol=1e-3)
-    assert info.S.astype(int).tolist() == [[1]]
-
-
 def test_states_excited_only_by_faults_do_not_raise_the_order():
     # x1' = -x1 + u, x2' = -2 x2 + f, y = [x1, x2]: r = y2 is a static residual
     G = ct.ss([[-1.0, 0.0], [0.0, -2.0]], [[1.0, 0.0], [0.0, 1.0]], np.eye(2), np.zeros((2, 2)),

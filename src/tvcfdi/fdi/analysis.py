@@ -4,7 +4,9 @@ Definitions (paper Eqs. 24-28, Varga 2017):
 
 * weak structure matrix ``S[i, j] = R_ij(s) != 0`` (:func:`fditspec`);
 * strong structure matrix at ``w``: ``S[i, j] = R_ij != 0`` and
-  ``|R_ij(jw)| >= fd_gain_tol * ||R_ij||_inf`` (:func:`fdisspec`);
+  ``|R_ij(jw)| >= fd_gain_tol * ||R_ij||_inf``, for a least-order internal form
+  from the synthesis evaluated with a fixed reference denominator, so that the
+  decision does not depend on the requested poles (:func:`fdisspec`);
 * a fault signature is *achievable* if some stable proper filter decoupling
   ``u`` and ``d`` has exactly that row as its structure (:func:`fdigenspec`).
 """
@@ -29,6 +31,7 @@ from .synthesis import (
     _pole_list,
     _prepare,
     _select,
+    strong_gains,
 )
 
 
@@ -120,9 +123,23 @@ def fditspec(R, fd_tol: float = 1e-4) -> np.ndarray:
 def fdisspec(R, freq=0.0, fd_tol: float = 1e-4, fd_gain_tol: float = 1e-2) -> np.ndarray:
     """Strong structure matrix at one frequency (or the AND over several).
 
-    ``S[i, j]`` is ``True`` when ``R_ij`` is structurally nonzero and
-    ``|R_ij(jw)| >= fd_gain_tol * ||R_ij||_inf`` (``inf`` gain at a pole on
-    the axis counts as detected).
+    ``S[i, j]`` is ``True`` when ``R_ij`` is structurally nonzero and its
+    gain at ``jw`` (``e^{jw}``) is not negligible:
+
+    * for an internal form from a least-order synthesis (it carries
+      ``ref_w``/``ref_g``): ``R_ij = n_ij / d`` with ``d`` the denominator of
+      the requested poles; the test is made on the *reference* internal form
+      ``Rref_ij = n_ij / dref`` with the same numerator and all poles at the
+      default stability degree (−0.05, or 0.95 discrete):
+      ``|Rref_ij(jw)| >= fd_gain_tol * ||Rref_ij||_inf``
+      (:func:`~tvcfdi.fdi.synthesis.strong_gains`). This is Varga's convention
+      (his tools judge strong detectability on the nullspace basis stabilised
+      with the default ``sdeg``, whatever ``poles`` is), so the decision does
+      not depend on the requested poles or ``sdeg``. For ``minimal=False`` the
+      reference is the filter itself;
+    * otherwise (a plain system): ``|R_ij(jw)| >= fd_gain_tol * ||R_ij||_inf``.
+
+    ``inf`` gain at a pole on the axis counts as detected.
 
     Examples
     --------
@@ -134,8 +151,16 @@ def fdisspec(R, freq=0.0, fd_tol: float = 1e-4, fd_gain_tol: float = 1e-2) -> np
     s = _fault_ss(R)
     W = fditspec(R, fd_tol)
     out = W.copy()
+    use_ref = isinstance(R, FDIFilterIF) and R.ref_w is not None and R.ref_g is not None
     for w in np.atleast_1d(freq):
         lam = freq_point(float(w), s.dt)
+        if use_ref:
+            val, peak = strong_gains(R, lam)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ok = np.where(np.isfinite(peak) & np.isfinite(val),
+                              val >= fd_gain_tol * peak, val > 0)
+            out &= ok
+            continue
         for i, j in zip(*np.nonzero(W), strict=True):
             A, b, c, d = _entry(s, i, j)
             n = A.shape[0]
@@ -168,15 +193,16 @@ def _detectable_faults(pr, P, eta, tol, fd_freq, fd_tol, fd_gain_tol, poles=None
 
     Weak and strong *existence* are rank decisions (:func:`_detect_flags`); for
     strong detection a combination must moreover reach
-    ``|R_fj(lam)| >= fd_gain_tol ||R_fj||_inf`` with the filter poles the
-    synthesis would use (``poles``/``sdeg``), exactly as in ``efdsyn``. With
+    ``|Rref_fj(lam)| >= fd_gain_tol ||Rref_fj||_inf`` on the reference
+    denominator, exactly as in ``efdsyn``; neither test depends on the values
+    of ``poles``/``sdeg`` (only their number, the degree ``eta``, matters). With
     ``joint`` (a list of faults) the result is a single bool: one filter
     detects all of them.
     """
     pl = _pole_list(eta, poles, sdeg, pr.dt)
     lams = [freq_point(w, pr.dt) for w in ([] if fd_freq is None else np.atleast_1d(fd_freq))]
     faults = list(range(len(pr.ifa))) if joint is None else list(joint)
-    sol = pole_nullspace(P.M0, P.N0, pl, tol)
+    sol = pole_nullspace(P.M0, P.N0, pl, tol, scale=P.scale)
     weak, strong = _detect_flags(P, pl, faults, lams, tol, base_dim=sol.dim)
     det = weak & strong.all(axis=1)
     if joint is not None:

@@ -28,7 +28,7 @@ import control as ct
 import numpy as np
 import scipy.linalg as sla
 
-from tvcfdi.lti.nullspace import pole_nullspace
+from tvcfdi.lti.nullspace import PolyNullspace, pole_nullspace, poly_constraint, poly_nullspace
 from tvcfdi.lti.pencil import glnull, pencil_rank
 from tvcfdi.lti.ss import (
     balance,
@@ -106,6 +106,14 @@ class FDIFilterIF:
     #: measured in the equilibrated plant coordinates (see ``fditspec``).
     ref_points: np.ndarray | None = None
     ref_gain: np.ndarray | None = None
+    #: optional reference for the strong structure test (set by the synthesis):
+    #: ``ref_w = (A, B, C, D)`` the filter rows on the decoupling-pencil coordinates
+    #: re-realised with the *reference denominator* (all roots at the default stability
+    #: degree, see ``fdisspec``; the actual rows for ``minimal=False``) and
+    #: ``ref_g = (A_uc, H, b_c, b_uc)``, ``g(lam) = b_c + H (lam I - A_uc)^{-1} b_uc``
+    #: over the fault inputs; the reference internal form is ``Rref_ij = w_i g_j``.
+    ref_w: tuple | None = None
+    ref_g: tuple | None = None
 
     @property
     def fault_names(self) -> list[str]:
@@ -292,6 +300,7 @@ class _Pencil:
     Fuc: np.ndarray  # ... and uncontrollable part
     pts: np.ndarray  # fixed complex test points (plant scale)
     tol: TolerancePolicy | None = None
+    scale: float = 1.0  # plant frequency scale (pole-free nullspace coordinates)
 
     def cols(self, Bx, Dx):
         """``(b_c, b_uc)`` of plant input columns ``[Bx; Dx]``."""
@@ -303,20 +312,66 @@ class _Pencil:
 
     def g_at(self, lam) -> np.ndarray:
         """``g_j(lam)`` for all (unit) fault columns, as a (rows of w) x mf matrix."""
-        nuc = self.A_uc.shape[0]
-        if nuc == 0:
-            return self.Fc.astype(complex)
-        M = lam * np.eye(nuc) - self.A_uc
-        if np.linalg.cond(M) > 1e12:
-            # lam is a pole of the part excited only by faults/noise: the fault gain is
-            # unbounded there; evaluate next to it (only its direction matters)
-            lam = lam + 1e-6 * max(1.0, abs(lam)) * (1 + 1j)
-            M = lam * np.eye(nuc) - self.A_uc
-        return self.Fc + self.H @ np.linalg.solve(M, self.Fuc)
+        return _g_eval(self.A_uc, self.H, self.Fc, self.Fuc, lam)
 
     def with_fault(self, j: int) -> _Pencil:
         """Pencil that also decouples fault ``j`` (for the weak-detection dimension test)."""
         return _pencils(self.pr, self.dec + [self.pr.ifa[j]], self.nullspace, self.tol)
+
+
+def _g_eval(A_uc, H, b_c, b_uc, lam) -> np.ndarray:
+    """``g(lam) = b_c + H (lam I - A_uc)^{-1} b_uc`` (input columns acting on ``w``)."""
+    nuc = A_uc.shape[0]
+    if nuc == 0:
+        return np.asarray(b_c).astype(complex)
+    M = lam * np.eye(nuc) - A_uc
+    if np.linalg.cond(M) > 1e12:
+        # lam is a pole of the part excited only by faults/noise: the fault gain is
+        # unbounded there; evaluate next to it (only its direction matters)
+        lam = lam + 1e-6 * max(1.0, abs(lam)) * (1 + 1j)
+        M = lam * np.eye(nuc) - A_uc
+    return b_c + H @ np.linalg.solve(M, b_uc)
+
+
+def _series(Aw, Bw, cw, dw, A_uc, H, bc, buc):
+    """SISO ``w g`` for one row ``w = (Aw, Bw, cw, dw)`` and one column ``g = (bc, buc)``."""
+    nw, nuc = Aw.shape[0], A_uc.shape[0]
+    A = np.block([[Aw, Bw @ H], [np.zeros((nuc, nw)), A_uc]])
+    B = np.concatenate([Bw @ bc, buc]).reshape(-1, 1)
+    C = np.concatenate([cw, dw @ H]).reshape(1, -1)
+    return A, B, C, np.array([[dw @ bc]])
+
+
+def strong_gains(R: FDIFilterIF, lam) -> tuple[np.ndarray, np.ndarray]:
+    """``(|Rref_ij(lam)|, ||Rref_ij||_inf)`` of the reference internal form of ``R``.
+
+    ``Rref = w g`` with the rows ``w`` of ``R.ref_w`` (for a least-order filter:
+    the same numerators as ``R`` over the reference denominator, so this does
+    not depend on the requested poles). ``inf`` gains (a pole on the axis that
+    only faults excite) are returned as ``inf``.
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np
+    >>> R = FDIFilterIF(ct.ss([], [], [], [[1.0]], inputs=["f"]), faults=[0])
+    >>> R.ref_w = (-np.eye(1), np.array([[1.0, 0.0]]), np.ones((1, 1)), np.zeros((1, 2)))
+    >>> R.ref_g = (np.zeros((0, 0)), np.zeros((2, 0)), np.array([[1.0], [0.0]]), np.zeros((0, 1)))
+    >>> [x.round(6).tolist() for x in strong_gains(R, 1.0j)]
+    [[[0.707107]], [[1.0]]]
+    """
+    Aw, Bw, Cw, Dw = R.ref_w
+    A_uc, H, bc, buc = R.ref_g
+    q, mf = Cw.shape[0], bc.shape[1]
+    val, peak = np.zeros((q, mf)), np.zeros((q, mf))
+    for i in range(q):
+        for j in range(mf):
+            A, B, C, D = _series(Aw, Bw, Cw[i], Dw[i], A_uc, H, bc[:, j], buc[:, j])
+            try:
+                val[i, j] = abs(complex(eval_ss(A, B, C, D, lam)[0, 0]))
+            except np.linalg.LinAlgError:
+                val[i, j] = np.inf
+            peak[i, j] = _safe_hinf(A, B, C, D, R.sys.dt)
+    return val, peak
 
 
 def _pencils(pr: _Prep, dec: list[int], nullspace: bool, tol: TolerancePolicy) -> _Pencil:
@@ -364,16 +419,23 @@ def _pencils(pr: _Prep, dec: list[int], nullspace: bool, tol: TolerancePolicy) -
         rows.append(np.zeros((mu, len(pr.ifa))))
     P = _Pencil(pr=pr, dec=list(dec), nullspace=nullspace, M0=M0, N0=N0, Tq=Tq, nc=nc, Vc=Vc,
                 Vuc=Vuc, A_uc=Vuc.T @ pr.A @ Vuc, H=H, Fc=np.vstack(rows),
-                Fuc=Vuc.T @ Bf / nrm, pts=_plant_points(pr), tol=tol)
+                Fuc=Vuc.T @ Bf / nrm, pts=_plant_points(pr), tol=tol, scale=_plant_scale(pr))
     return P
+
+
+def _plant_scale(pr: _Prep) -> float:
+    """Frequency scale of the plant (geometric mean of |eig A|; 1 in discrete time)."""
+    if _is_discrete(pr.dt):
+        return 1.0
+    ev = np.abs(np.linalg.eigvals(pr.A)) if pr.n else np.array([1.0])
+    ev = ev[ev > 0]
+    return float(np.exp(np.mean(np.log(ev)))) if ev.size else 1.0
 
 
 def _plant_points(pr: _Prep) -> np.ndarray:
     if _is_discrete(pr.dt):
         return np.array([0.5 * np.exp(1j * (0.3 + k * 0.7)) for k in range(-2, 3)])
-    ev = np.abs(np.linalg.eigvals(pr.A)) if pr.n else np.array([1.0])
-    ev = ev[ev > 0]
-    wc = float(np.exp(np.mean(np.log(ev)))) if ev.size else 1.0
+    wc = _plant_scale(pr)
     return np.array([(0.37 + 1.0j) * wc * 10.0**k for k in range(-2, 3)])
 
 
@@ -406,11 +468,14 @@ def _safe_hinf(A, B, C, D, dt) -> float:
 
 def _row_peak(Aw, Bw, cw, dw, P: _Pencil, j: int) -> float:
     """Peak gain of ``R_fj = w g_j`` for one filter row ``w = (Aw, Bw, cw, dw)``."""
-    nw, nuc = Aw.shape[0], P.A_uc.shape[0]
-    A = np.block([[Aw, Bw @ P.H], [np.zeros((nuc, nw)), P.A_uc]])
-    B = np.concatenate([Bw @ P.Fc[:, j], P.Fuc[:, j]]).reshape(-1, 1)
-    C = np.concatenate([cw, dw @ P.H]).reshape(1, -1)
-    return _safe_hinf(A, B, C, np.array([[dw @ P.Fc[:, j]]]), P.pr.dt)
+    return _safe_hinf(*_series(Aw, Bw, cw, dw, P.A_uc, P.H, P.Fc[:, j], P.Fuc[:, j]), P.pr.dt)
+
+
+def _ref_poles(eta: int, dt) -> list[float]:
+    """Reference denominator of the strong-detection gain test: all roots at the
+    default stability degree (as Varga's tools, which judge strong detectability on
+    the nullspace basis stabilised with the default ``sdeg``, whatever ``poles``)."""
+    return [_default_sdeg(dt)] * eta
 
 
 def _w_eval(L, c, betas, deltas, lam) -> np.ndarray:
@@ -420,17 +485,35 @@ def _w_eval(L, c, betas, deltas, lam) -> np.ndarray:
         complex)
 
 
-def _values(sol, P: _Pencil, lams) -> np.ndarray:
-    """``V[i, j, k] = R_fj^{(i)}(lam_k)`` at the test points followed by ``lams``."""
-    pts = list(P.pts) + list(lams)
-    V = np.zeros((sol.dim, P.Fc.shape[1], len(pts)), dtype=complex)
-    for k, lam in enumerate(pts):
-        V[:, :, k] = _w_eval(sol.L, sol.c, sol.betas, sol.deltas, lam) @ P.g_at(lam)
-    return V
+def _n_eval(sol, lam) -> np.ndarray:
+    """Pole-free numerators ``n_i(lam)`` of the solutions (``w_i = n_i / d``), q x r."""
+    if getattr(sol, "coefs", None) is not None:
+        return sol.numerators(lam)
+    return _w_eval(sol.L, sol.c, sol.betas, sol.deltas, lam)
 
 
-# --------------------------------------------------------------------------------------
-# single-filter core
+def _values(sol, P: _Pencil, lams):
+    """Data of the solution space for the detection tests.
+
+    Returns ``(V, Sv, ref)``: ``V[i, j, k] = n_i(lam_k) g_j(lam_k)`` at the plant
+    test points (pole-free numerators, ``w_i = n_i / d``; non-degeneracy test),
+    ``Sv[i, j, m] = wref_i(lam_m) g_j(lam_m)`` at the detection points and ``ref``
+    the solution space realised over the reference denominator
+    (:func:`_ref_poles`), ``wref_i = n_i / dref``: the strong-gain test is made on
+    ``Rref = wref g``, so it does not depend on the requested poles.
+    """
+    V = np.zeros((sol.dim, P.Fc.shape[1], len(P.pts)), dtype=complex)
+    for k, lam in enumerate(P.pts):
+        V[:, :, k] = _n_eval(sol, lam) @ P.g_at(lam)
+    if getattr(sol, "coefs", None) is not None:
+        eta = sol.coefs.shape[1] - 1
+        ref = PolyNullspace(sol.coefs, sol.scale).realize(_ref_poles(eta, P.pr.dt))
+    else:
+        ref = sol
+    Sv = np.zeros((sol.dim, P.Fc.shape[1], len(lams)), dtype=complex)
+    for m, lam in enumerate(lams):
+        Sv[:, :, m] = _w_eval(ref.L, ref.c, ref.betas, ref.deltas, lam) @ P.g_at(lam)
+    return V, Sv, ref
 
 
 def _design(
@@ -484,7 +567,7 @@ def _design(
         for eta in cand:
             pl = _pole_list(eta, poles, sdeg, pr.dt)
             _check_poles(pl, smarg, pr.dt)
-            sol = pole_nullspace(M0, N0, pl, tol)
+            sol = pole_nullspace(M0, N0, pl, tol, scale=P.scale)
             weak, strong = _detect_flags(P, pl, det_f, lams, tol, base_dim=sol.dim)
             if not (weak.all() and strong.all()):
                 continue
@@ -493,7 +576,7 @@ def _design(
                 result = (eta, sol, res)
                 break
         if seq is not None:
-            AQ, Bw, CQ, Dw, h = seq
+            AQ, Bw, CQ, Dw, h, wref = seq
             tcond = 1.0
         else:
             if result is None:
@@ -507,6 +590,10 @@ def _design(
             CQ = np.kron(np.eye(rdim_), c)
             Bw = W.reshape(rdim_ * eta, W.shape[2])
             tcond = float(np.linalg.cond(h)) if h.size else 1.0
+            ref = _values(sol, P, [])[2]
+            Wr = np.einsum("kq,qer->ker", h, ref.betas)
+            wref = (np.kron(np.eye(rdim_), ref.L), Wr.reshape(rdim_ * eta, Wr.shape[2]),
+                    np.kron(np.eye(rdim_), ref.c), h @ ref.deltas)
     elif simple:
         nv = len(degs)
         rdim_ = nv if rdim is None else int(rdim)
@@ -516,7 +603,7 @@ def _design(
         if seq is None:
             _explain_infeasible(P, det_f, freqs, lams, fnames, tol, degs, poles, sdeg,
                                 fd_gain_tol)
-        AQ, Bw, CQ, Dw, h = seq
+        AQ, Bw, CQ, Dw, h, wref = seq
         tcond = 1.0
     else:
         ln = glnull(M0[:n, :n], M0[:n, n:], M0[n:, :n], M0[n:, n:], tol=tol)
@@ -543,6 +630,7 @@ def _design(
                                 fd_gain_tol)
         AQ, Bw, CQ, Dw = Aq, Bq, h @ Cq, h @ Dq
         tcond = float(np.linalg.cond(h))
+        wref = (AQ, Bw, CQ.copy(), Dw)  # no pole-free form: the filter itself
     # assemble Q and R (internal form over [f w aux]): R_x = w g_x (series with the
     # part of the plant not controllable from [u, dec])
     cols_in = pr.ifa + pr.iw + pr.iaux
@@ -569,18 +657,23 @@ def _design(
             DR[k] /= g
     Aq_m, Bq_m, Cq_m, Dq_m = minreal(AQ, BQ, CQ, DQ)
     Ar_m, Br_m, Cr_m, Dr_m = minreal(AR, BR, CR, DR)
-    return (Aq_m, Bq_m, Cq_m, Dq_m), (Ar_m, Br_m, Cr_m, Dr_m), degs, h, tcond
+    # strong-structure reference (scale-free ratios, so no normalisation needed):
+    # Rref_f = wref g on the pencil coordinates
+    mf = len(pr.ifa)
+    ref = (wref, (P.A_uc, P.H, b_c[:, :mf] * sr[:mf], b_uc[:, :mf] * sr[:mf]))
+    return (Aq_m, Bq_m, Cq_m, Dq_m), (Ar_m, Br_m, Cr_m, Dr_m), degs, h, tcond, ref
 
 
-def _combo_ok(h, V, peak_fn, det_f, nlam, fd_gain_tol):
+def _combo_ok(h, V, Sv, peak_fn, det_f, fd_gain_tol):
     """Score of combination ``h`` (rdim x q) or None if it fails.
 
-    ``V`` from :func:`_values`; the last ``nlam`` points are the detection
-    frequencies. Non-degeneracy: ``||h V_j|| >= 1e-3 ||V_j||``; strong
-    detection: ``|R_fj(lam)| >= fd_gain_tol * ||R_fj||_inf`` for some row
-    (``peak_fn(k, j)`` is the peak gain of row ``k``, fault ``j``).
+    ``V``, ``Sv`` from :func:`_values`. Non-degeneracy: ``||h V_j|| >= 1e-3
+    ||V_j||``; strong detection: ``|Rref_fj(lam)| >= fd_gain_tol *
+    ||Rref_fj||_inf`` for some row at every detection frequency (``peak_fn(k, j)``
+    is the peak gain of row ``k`` of ``Rref``, fault ``j``).
     """
     score = np.inf
+    nlam = Sv.shape[2]
     for j in det_f:
         Vj = V[:, j, :]
         vj = h @ Vj  # rdim x points
@@ -590,27 +683,58 @@ def _combo_ok(h, V, peak_fn, det_f, nlam, fd_gain_tol):
             return None
         score = min(score, nj / ref)
         if nlam:
-            best = 0.0
-            for k in range(h.shape[0]):
-                peak = peak_fn(k, j)
-                vals = np.abs(vj[k, V.shape[2] - nlam :])
-                if not np.isfinite(peak):
-                    # unbounded gain (a pole on the stability boundary excited by f_j)
-                    r = 1.0 if vals.min() > 0 else 0.0
-                elif peak <= 0:
-                    continue
-                else:
-                    r = vals.min() / peak
-                best = max(best, r)
+            best = _best_gain(h, Sv, peak_fn, j)
             if best < fd_gain_tol:
                 return None
             score = min(score, best)
     return score
 
 
+def _best_gain(h, Sv, peak_fn, j) -> float:
+    """Largest over the rows of ``h`` of ``min_lam |Rref_fj(lam)| / ||Rref_fj||_inf``."""
+    best = 0.0
+    for k in range(h.shape[0]):
+        vals = np.abs(h[k] @ Sv[:, j, :])
+        peak = peak_fn(k, j)
+        if not np.isfinite(peak):
+            # unbounded gain (a pole on the stability boundary excited by f_j)
+            r = 1.0 if vals.min() > 0 else 0.0
+        elif peak <= 0:
+            continue
+        else:
+            r = float(vals.min() / peak)
+        best = max(best, r)
+    return best
+
+
+def _peak_fn(ref, h, P: _Pencil):
+    """Peak gains of the rows of ``h`` applied to the (reference) solution space ``ref``."""
+    beta = np.einsum("kq,qer->ker", h, ref.betas)
+    delta = h @ ref.deltas
+
+    def peak(k, j):
+        return _row_peak(ref.L, beta[k], ref.c.ravel(), delta[k], P, j)
+
+    return peak
+
+
 def _rational_rank(rows_at) -> int:
     return max(np.linalg.matrix_rank(rows_at(lam))
                for lam in (0.37 + 1.0j, -0.11 + 2.9j, 1.7 + 0.3j))
+
+
+def _trials(q, rdim):
+    """Deterministic seeded trial combinations (orthonormal rows)."""
+    rng = np.random.default_rng(20170101)
+    trials = [np.eye(q)[:rdim]] if q == rdim else []
+    trials += [rng.standard_normal((rdim, q)) for _ in range(12)]
+    return [np.linalg.qr(h.T)[0].T if rdim > 1 else h / np.linalg.norm(h) for h in trials]
+
+
+def _best_strong_ratio(sol, P: _Pencil, j, lam) -> float:
+    """Best gain ratio of fault ``j`` at ``lam`` over the trial combinations (for messages)."""
+    _, Sv, ref = _values(sol, P, [lam])
+    return max(_best_gain(h, Sv, _peak_fn(ref, h, P), j) for h in _trials(sol.dim, 1))
 
 
 def _select(sol, P: _Pencil, det_f, lams, rdim, fd_gain_tol, first=False):
@@ -619,30 +743,18 @@ def _select(sol, P: _Pencil, det_f, lams, rdim, fd_gain_tol, first=False):
     Feasibility has been established by :func:`_detect_flags`; here a
     combination is accepted when it is not degenerate relative to the
     solution space itself and, at each frequency, ``|R_fj(lam)| >=
-    fd_gain_tol ||R_fj||_inf``.
+    fd_gain_tol ||Rref_fj||_inf`` (see :func:`_values`, :func:`_combo_ok`).
     """
     q = sol.dim
     if q < rdim:
         return None
-    L, c = sol.L, sol.c
-    V = _values(sol, P, lams)
-    rng = np.random.default_rng(20170101)
+    V, Sv, ref = _values(sol, P, lams)
     best, best_score = None, -1.0
-    trials = [np.eye(q)[:rdim]] if q == rdim else []
-    trials += [rng.standard_normal((rdim, q)) for _ in range(12)]
-    for h in trials:
-        h = np.linalg.qr(h.T)[0].T if rdim > 1 else h / np.linalg.norm(h)
-        beta = np.einsum("kq,qer->ker", h, sol.betas)
-        delta = h @ sol.deltas
-
-        def peak(k, j, beta=beta, delta=delta):
-            return _row_peak(L, beta[k], c.ravel(), delta[k], P, j)
-
-        score = _combo_ok(h, V, peak, det_f, len(lams), fd_gain_tol)
+    for h in _trials(q, rdim):
+        score = _combo_ok(h, V, Sv, _peak_fn(ref, h, P), det_f, fd_gain_tol)
         if score is None:
             continue
-        if rdim > 1 and _rational_rank(
-                lambda lam, h=h: h @ _w_eval(L, c, sol.betas, sol.deltas, lam)) < rdim:
+        if rdim > 1 and _rational_rank(lambda lam, h=h: h @ _n_eval(sol, lam)) < rdim:
             continue
         if score > best_score:
             best, best_score = h, score
@@ -665,7 +777,9 @@ def _select_full(Aq, Bq, Cq, Dq, P: _Pencil, det_f, lams, rdim, fd_gain_tol):
         def peak(k, j, h=h):
             return _row_peak(Aq, Bq, h[k] @ Cq, h[k] @ Dq, P, j)
 
-        if _combo_ok(h, V, peak, det_f, len(lams), fd_gain_tol) is None:
+        # the stabilised full basis has no pole-free form: the gain test is made on it
+        if _combo_ok(h, V[:, :, :len(P.pts)], V[:, :, len(P.pts):], peak, det_f,
+                     fd_gain_tol) is None:
             continue
         if _rational_rank(lambda lam, h=h: h @ eval_ss(Aq, Bq, Cq, Dq, lam)) < rdim:
             continue
@@ -687,7 +801,7 @@ def _sequential(P: _Pencil, degs, rdim, poles, sdeg, smarg, det_f, lams, tol, fd
     for e in sorted(set(sd)):
         pl = _pole_list(e, poles, sdeg, dt)
         _check_poles(pl, smarg, dt)
-        sol = pole_nullspace(P.M0, P.N0, pl, tol)
+        sol = pole_nullspace(P.M0, P.N0, pl, tol, scale=P.scale)
         sols[e] = sol
         flags[e] = _detect_flags(P, pl, det_f, lams, tol, base_dim=sol.dim)
         Vs[e] = _values(sol, P, lams)
@@ -721,16 +835,13 @@ def _sequential(P: _Pencil, degs, rdim, poles, sdeg, smarg, det_f, lams, tol, fd
         good = True
         for a, j in enumerate(det_f):
             seen = False
-            for (L, c, beta, delta), e, h in zip(rows, sd, hs, strict=True):
+            for e, h in zip(sd, hs, strict=True):
                 weak, strong = flags[e]
                 if not (weak[a] and strong[a].all()):
                     continue
-
-                def peak(k, jj, L=L, c=c, beta=beta, delta=delta):
-                    return _row_peak(L, beta, c.ravel(), delta, P, jj)
-
-                if _combo_ok(h.reshape(1, -1), Vs[e], peak, [j], len(lams),
-                             fd_gain_tol) is not None:
+                V, Sv, ref = Vs[e]
+                hh = h.reshape(1, -1)
+                if _combo_ok(hh, V, Sv, _peak_fn(ref, hh, P), [j], fd_gain_tol) is not None:
                     seen = True
                     break
             if not seen:
@@ -738,24 +849,33 @@ def _sequential(P: _Pencil, degs, rdim, poles, sdeg, smarg, det_f, lams, tol, fd
                 break
         if not good:
             continue
-        nst = sum(r[0].shape[0] for r in rows)
-        A = sla.block_diag(*[r[0] for r in rows]) if nst else np.zeros((0, 0))
-        r_ = P.M0.shape[0]
-        C = np.zeros((rdim, nst))
-        B = np.zeros((nst, r_))
-        D = np.zeros((rdim, r_))
-        pos = 0
-        for k, (L, c, beta, delta) in enumerate(rows):
-            e = L.shape[0]
-            C[k, pos : pos + e] = c
-            B[pos : pos + e] = beta
-            D[k] = delta
-            pos += e
         hd = np.empty(rdim, dtype=object)
         for k, h in enumerate(hs):
             hd[k] = h
-        return A, B, C, D, hd
+        rows_ref = []
+        for e, h in zip(sd, hs, strict=True):
+            ref = Vs[e][2]
+            rows_ref.append((ref.L, ref.c, np.tensordot(h, ref.betas, axes=1), h @ ref.deltas))
+        return (*_stack_rows(rows, rdim, P.M0.shape[0]), hd,
+                _stack_rows(rows_ref, rdim, P.M0.shape[0]))
     return None
+
+
+def _stack_rows(rows, rdim, r_):
+    """Block-diagonal realisation ``(A, B, C, D)`` of rows ``(L, c, beta, delta)``."""
+    nst = sum(r[0].shape[0] for r in rows)
+    A = sla.block_diag(*[r[0] for r in rows]) if nst else np.zeros((0, 0))
+    C = np.zeros((rdim, nst))
+    B = np.zeros((nst, r_))
+    D = np.zeros((rdim, r_))
+    pos = 0
+    for k, (L, c, beta, delta) in enumerate(rows):
+        e = L.shape[0]
+        C[k, pos : pos + e] = c
+        B[pos : pos + e] = beta
+        D[k] = delta
+        pos += e
+    return A, B, C, D
 
 
 def _detect_flags(P: _Pencil, pl, faults, lams, tol: TolerancePolicy, base_dim=None):
@@ -763,27 +883,28 @@ def _detect_flags(P: _Pencil, pl, faults, lams, tol: TolerancePolicy, base_dim=N
 
     ``weak[a]``: decoupling fault ``faults[a]`` as well lowers the solution-space
     dimension (i.e. some solution has ``R_fj != 0``); ``strong[a, k]``: adding
-    the linear constraint ``R_fj(lam_k) = w(lam_k) g_j(lam_k) = 0`` lowers it.
-    All decisions are SVD ranks under the tolerance policy.
+    the linear constraint ``n(lam_k) g_j(lam_k) = 0`` lowers it. The tests are
+    made on the pole-free polynomial solutions ``n`` (``w = n / d``) of degree
+    ``len(pl)``, so only the number of poles matters, not their values. All
+    decisions are SVD ranks under the tolerance policy.
     """
-    from tvcfdi.lti.nullspace import fault_constraints, observable_pair
-
-    L, c = observable_pair(pl)
-    if base_dim is None:
-        base_dim = pole_nullspace(P.M0, P.N0, pl, tol).dim
+    eta = len(pl)
+    base = (poly_nullspace(P.M0, P.N0, eta, tol, scale=P.scale).dim if base_dim is None
+            else base_dim)
     weak = np.zeros(len(faults), dtype=bool)
     strong = np.zeros((len(faults), len(lams)), dtype=bool)
-    if base_dim == 0:
+    if base == 0:
         return weak, strong
     for a, j in enumerate(faults):
         Pj = P.with_fault(j)
-        weak[a] = pole_nullspace(Pj.M0, Pj.N0, pl, tol).dim < base_dim
+        weak[a] = poly_nullspace(Pj.M0, Pj.N0, eta, tol, scale=P.scale).dim < base
         if not weak[a]:
             continue
         for k, lam in enumerate(lams):
             b = P.g_at(lam)[:, j]
-            ds = pole_nullspace(P.M0, P.N0, pl, tol, extra=fault_constraints(L, c, b, lam)).dim
-            strong[a, k] = ds < base_dim
+            ex = poly_constraint(b, lam, eta, P.scale)
+            ds = poly_nullspace(P.M0, P.N0, eta, tol, extra=ex, scale=P.scale).dim
+            strong[a, k] = ds < base
     return weak, strong
 
 
@@ -809,23 +930,32 @@ def _explain_infeasible(P: _Pencil, det_f, freqs, lams, fnames, tol, degs, poles
             if not strong[a, k]:
                 r1 = pencil_rank(A, Bfj, C, Dfj, lam, tol=tol) - pr.n
                 r0 = pencil_rank(A, Bd, C, Dd, lam, tol=tol) - pr.n
+                if r1 <= r0:
+                    raise FDISynthesisError(
+                        f"fault '{fnames[j]}' is not strongly detectable at frequency {w:g}: "
+                        f"rank[Gd Gf_j]({w:g}) = rank Gd({w:g}) = {r0} (pencil ranks, Gd "
+                        "including the faults to decouple)"
+                    )
                 raise FDISynthesisError(
-                    f"fault '{fnames[j]}' is not strongly detectable at frequency {w:g}: "
-                    f"rank[Gd Gf_j]({w:g}) = rank Gd({w:g})"
-                    + ("" if r1 == r0 else f" (pencil ranks {r1} vs {r0})")
+                    f"fault '{fnames[j]}': the pencil ranks at frequency {w:g} "
+                    f"(rank[Gd Gf_j] = {r1} > rank Gd = {r0}) say it is strongly detectable, "
+                    f"but the rank test on the nullspace solutions of degree <= {eta} "
+                    "rejects it under the current rank tolerance (numerically borderline "
+                    "plant; pass atol/rtol explicitly)"
                 )
     # rank tests pass: the gain criterion fails for some fault/frequency
-    sol = pole_nullspace(P.M0, P.N0, pl, tol)
+    sol = pole_nullspace(P.M0, P.N0, pl, tol, scale=P.scale)
     for j in det_f:
         for w, lam in zip(freqs, lams, strict=True):
             if _select(sol, P, [j], [lam], 1, fd_gain_tol, first=True) is None:
-                plr = np.real_if_close(np.round(np.asarray(pl), 6)).tolist()
+                got = _best_strong_ratio(sol, P, j, lam)
                 raise FDISynthesisError(
-                    f"fault '{fnames[j]}' is not strongly detectable at frequency {w:g} with "
-                    f"fd_gain_tol={fd_gain_tol:g}: |R_fj({w:g})| stays below fd_gain_tol * "
-                    "||R_fj||_inf for the filters of degree <= "
-                    f"{eta} with poles {plr} (the rank test "
-                    "passes; lower fd_gain_tol or change the poles)"
+                    f"fault '{fnames[j]}' is strongly detectable at frequency {w:g} (rank "
+                    f"test passes), but no filter of degree <= {eta} reaches the gain "
+                    f"threshold fd_gain_tol={fd_gain_tol:g}: the best gain ratio "
+                    f"|R_fj({w:g})| / ||R_fj||_inf found is {got:.3g} (measured over the "
+                    "reference denominator, independent of the requested poles); pass "
+                    "fd_gain_tol below it to accept such a filter"
                 )
     raise FDISynthesisError(
         "no filter combination satisfies the detection requirements "
@@ -918,7 +1048,7 @@ def _run(model, dec_f, det_f, k, opts):
 
     tol = TolerancePolicy(atol=opts["atol"], rtol=opts["rtol"], fd_tol=opts["fd_tol"])
     pr = _prepare(model)
-    Qm, Rm, degs, h, tcond = _design(
+    Qm, Rm, degs, h, tcond, sref = _design(
         pr, dec_f, det_f, sdeg=opts["sdeg"], smarg=opts["smarg"], poles=opts["poles"],
         rdim=opts["rdim"], nullspace=opts["nullspace"], minimal=opts["minimal"],
         simple=opts["simple"],
@@ -927,6 +1057,7 @@ def _run(model, dec_f, det_f, k, opts):
     _check_decoupling(model, Qm, [model.faults[j] for j in dec_f])
     Q, R = _make_objects(model, Qm, Rm, k)
     R.ref_points, R.ref_gain = _reference_gains(model, pr, Qm)
+    R.ref_w, R.ref_g = sref
     if opts["fd_freq"] is None:
         S = fditspec(R, fd_tol=opts["fd_tol"])
     else:

@@ -1,6 +1,13 @@
 """Generic LTI numerics: pencils, nullspaces, zeros, gains and norms."""
 
-from .nullspace import PoleNullspace, observable_pair, pole_nullspace
+from .nullspace import (
+    PoleNullspace,
+    PolyNullspace,
+    observable_pair,
+    pole_nullspace,
+    poly_constraint,
+    poly_nullspace,
+)
 from .pencil import (
     LeftNullspace,
     glnull,
@@ -27,6 +34,7 @@ from .tolerance import TolerancePolicy, default_rtol, policy
 __all__ = [
     "LeftNullspace",
     "PoleNullspace",
+    "PolyNullspace",
     "TolerancePolicy",
     "ab08nd_kronecker",
     "as_ss",
@@ -48,4 +56,6 @@ __all__ = [
     "pencil_right_part",
     "pole_nullspace",
     "policy",
+    "poly_constraint",
+    "poly_nullspace",
 ]

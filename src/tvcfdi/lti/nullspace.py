@@ -99,11 +99,146 @@ class PoleNullspace:
     c: np.ndarray
     betas: np.ndarray  # (q, eta, n+p)
     deltas: np.ndarray  # (q, n+p)
+    #: pole-free numerators (polynomial route): ``w_i(s) = n_i(s) / d'(s/scale)``
+    #: with ``n_i(s) = sum_k coefs[i, k] (s/scale)^k`` and ``d'`` monic with roots
+    #: ``poles/scale``; ``None`` for solutions computed with ``extra`` constraints.
+    coefs: np.ndarray | None = None
+    scale: float = 1.0
 
     @property
     def dim(self) -> int:
         """Number of independent solutions (over the constants)."""
         return self.deltas.shape[0]
+
+    def numerators(self, lam) -> np.ndarray:
+        """``n_i(lam)`` for every solution (q x r); pole-independent."""
+        if self.coefs is None:
+            raise ValueError("no polynomial numerators stored")
+        z = complex(lam) / self.scale
+        pw = z ** np.arange(self.coefs.shape[1])
+        return np.einsum("k,qkr->qr", pw, self.coefs)
+
+
+@dataclass
+class PolyNullspace:
+    """Polynomial left annihilators of ``M0 - s N0`` of degree at most ``eta``.
+
+    Solution ``i`` is ``n_i(s) = sum_k coefs[i, k] (s/scale)^k`` (``scale`` a
+    fixed frequency scale, e.g. the plant's). The space does not depend on any
+    filter poles: every proper annihilator with denominator ``d`` of degree
+    ``eta`` is ``n(s)/d(s)`` for exactly one ``n`` in it.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.diag([-1.0, -2.0]); B = np.ones((2, 1)); C = np.eye(2); D = np.zeros((2, 1))
+    >>> M0 = np.block([[A, B], [C, D]]); N0 = np.block([[np.eye(2), np.zeros((2, 1))],
+    ...                                               [np.zeros((2, 3))]])
+    >>> poly_nullspace(M0, N0, 1).dim
+    1
+    """
+
+    coefs: np.ndarray  # (q, eta+1, r)
+    scale: float = 1.0
+
+    @property
+    def dim(self) -> int:
+        """Number of independent solutions."""
+        return self.coefs.shape[0]
+
+    @property
+    def eta(self) -> int:
+        """Degree bound."""
+        return self.coefs.shape[1] - 1
+
+    def realize(self, poles) -> PoleNullspace:
+        """The same space as proper rows ``n_i(s)/d(s)`` realised on ``observable_pair(poles)``.
+
+        An exact linear change of coordinates (no rank decision): with ``s' = s/scale``,
+        ``L' = L/scale`` and ``d'(s') = det(s'I - L')``, ``w_i = n_i/d' =
+        c (s'I - L')^{-1} beta' + delta'`` with ``delta' = n_{i,eta}`` and
+        ``beta'`` from ``adj(s'I - L') = sum_k s'^k B_k`` (``B_{eta-1} = I``,
+        ``B_{k-1} = L' B_k + a_k I``); then ``beta = scale * beta'``.
+        """
+        L, c = observable_pair(poles)
+        eta = L.shape[0]
+        if eta != self.eta:
+            raise ValueError(f"{len(poles)} poles given for degree {self.eta}")
+        q, _, r = self.coefs.shape
+        if eta == 0:
+            return PoleNullspace(L=L, c=c, betas=np.zeros((q, 0, r)),
+                                 deltas=self.coefs[:, 0, :].copy(), coefs=self.coefs,
+                                 scale=self.scale)
+        Ls = L / self.scale
+        a = np.real(np.poly(Ls))[::-1]  # a[k] = coefficient of s'^k, a[eta] = 1
+        B = [None] * eta
+        B[eta - 1] = np.eye(eta)
+        for k in range(eta - 1, 0, -1):
+            B[k - 1] = Ls @ B[k] + a[k] * np.eye(eta)
+        T = np.vstack([c @ B[k] for k in range(eta)])  # m_k = (c B_k) beta'
+        deltas = self.coefs[:, eta, :]
+        m = self.coefs[:, :eta, :] - a[None, :eta, None] * deltas[:, None, :]
+        betas = np.einsum("ek,qkr->qer", np.linalg.inv(T), m) * self.scale
+        return PoleNullspace(L=L, c=c, betas=betas, deltas=deltas.copy(), coefs=self.coefs,
+                             scale=self.scale)
+
+
+def poly_constraint(b: np.ndarray, lam, eta: int, scale: float = 1.0) -> np.ndarray:
+    """Rows on ``vec(coefs)`` (length ``(eta+1) r``) expressing ``n(lam) b = 0``.
+
+    Real and imaginary parts (one row if the constraint is real).
+
+    Examples
+    --------
+    >>> poly_constraint(np.array([1.0, 2.0]), 0.0, 1).tolist()
+    [[1.0, 2.0, 0.0, 0.0]]
+    """
+    b = np.asarray(b).ravel()
+    z = complex(lam) / scale
+    row = np.concatenate([z**k * b.astype(complex) for k in range(eta + 1)])
+    if not np.any(row.imag):
+        return row.real.reshape(1, -1)
+    return np.vstack([row.real, row.imag])
+
+
+def poly_nullspace(M0, N0, eta: int, tol: TolerancePolicy | None = None,
+                   extra: np.ndarray | None = None, scale: float = 1.0) -> PolyNullspace:
+    """All polynomial rows ``n(s)`` of degree ``<= eta`` with ``n(s)(M0 - s N0) = 0``.
+
+    In the scaled variable ``s' = s/scale`` the coefficients ``n_0..n_eta`` solve
+    ``n_k M0 - n_{k-1} (scale N0) = 0`` (``k = 0..eta+1``), one SVD whose rank
+    decision uses the norm of ``[M0, scale N0]``: nothing here depends on filter
+    poles. ``extra`` rows (e.g. :func:`poly_constraint`) are scaled to that norm.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> poly_nullspace(np.zeros((2, 1)), np.zeros((2, 1)), 0).dim
+    2
+    """
+    tol = tol or TolerancePolicy()
+    M0 = np.atleast_2d(np.asarray(M0, dtype=float))
+    N0 = np.atleast_2d(np.asarray(N0, dtype=float)) * float(scale)
+    r, k = M0.shape
+    nx = (eta + 1) * r
+    K = np.zeros(((eta + 2) * k, nx))
+    for j in range(eta + 1):  # coefficient n_j appears in equations j (M0) and j+1 (-N0)
+        K[j * k : (j + 1) * k, j * r : (j + 1) * r] = M0.T
+        K[(j + 1) * k : (j + 2) * k, j * r : (j + 1) * r] = -N0.T
+    ref = np.linalg.norm(np.hstack([M0, N0]), 2) if M0.size else 0.0
+    if extra is not None and len(extra):
+        ex = np.atleast_2d(np.asarray(extra, dtype=float))
+        nrm = np.linalg.norm(ex, axis=1)
+        keep = nrm > 0
+        ex = ex[keep] / nrm[keep, None] * max(ref, 1.0)
+        K = np.vstack([K, ex])
+    if K.shape[0] == 0 or K.shape[1] == 0:
+        vt, rank = np.eye(K.shape[1]), 0
+    else:
+        _, sv, vt = np.linalg.svd(K, full_matrices=True)
+        rank = int(np.sum(sv > tol.threshold(ref, max(K.shape))))
+    X = vt[rank:]
+    return PolyNullspace(coefs=X.reshape(X.shape[0], eta + 1, r), scale=float(scale))
 
 
 def fault_constraints(L: np.ndarray, c: np.ndarray, b: np.ndarray, lam=None) -> np.ndarray:
@@ -136,8 +271,29 @@ def fault_constraints(L: np.ndarray, c: np.ndarray, b: np.ndarray, lam=None) -> 
     return np.vstack([row.real, row.imag])
 
 
+def _pole_system(M0, N0, L, c):
+    """Constant equations ``K x = 0`` on ``x = [vec_r(beta), delta]`` and their reference norm."""
+    r, k = M0.shape
+    eta = L.shape[0]
+    nb = eta * r
+    # row-major vectorisation: vec_r(X M) = (I kron M^T) vec_r(X);
+    # vec_r(L X N) = (L kron N^T) vec_r(X)
+    blocks = []
+    if eta:
+        blocks.append(
+            np.hstack([np.kron(np.eye(eta), M0.T) - np.kron(L, N0.T), np.zeros((eta * k, r))])
+        )
+        blocks.append(np.hstack([-np.kron(c, N0.T), M0.T]))
+    else:
+        blocks.append(M0.T)
+    blocks.append(np.hstack([np.zeros((k, nb)), N0.T]))
+    K = np.vstack(blocks) if blocks else np.zeros((0, nb + r))
+    ref = max(np.linalg.norm(np.hstack([M0, N0]), 2), np.linalg.norm(L, 2) if eta else 0.0)
+    return K, ref
+
+
 def pole_nullspace(M0, N0, poles, tol: TolerancePolicy | None = None,
-                   extra: np.ndarray | None = None) -> PoleNullspace:
+                   extra: np.ndarray | None = None, scale: float = 1.0) -> PoleNullspace:
     """All proper left annihilators of ``M0 - s N0`` with denominator ``prod(s - poles)``.
 
     Parameters
@@ -152,6 +308,15 @@ def pole_nullspace(M0, N0, poles, tol: TolerancePolicy | None = None,
         Additional homogeneous constraint rows on ``x = [vec_r(beta), delta]``
         (e.g. from :func:`fault_constraints`); each is scaled to the norm of
         the pencil equations so that one rank decision covers all rows.
+    scale : float
+        Frequency scale of the pole-free route (below).
+
+    Without ``extra`` the space is computed pole-free, as the polynomial
+    solutions of degree ``<= eta`` (:func:`poly_nullspace`, rank decision
+    independent of ``poles``) mapped exactly to ``n(s)/d(s)``
+    (:meth:`PolyNullspace.realize`); so its dimension does not depend on the
+    poles. With ``extra`` (constraints on ``[vec_r(beta), delta]``) the
+    constant equations above are solved directly.
 
     Returns
     -------
@@ -168,25 +333,16 @@ def pole_nullspace(M0, N0, poles, tol: TolerancePolicy | None = None,
     1
     """
     tol = tol or TolerancePolicy()
+    if extra is None:
+        pl = list(poles) if len(poles) else []
+        return poly_nullspace(M0, N0, len(pl), tol, scale=scale).realize(pl)
     M0 = np.atleast_2d(np.asarray(M0, dtype=float))
     N0 = np.atleast_2d(np.asarray(N0, dtype=float))
     r, k = M0.shape  # vector length r
     L, c = observable_pair(poles)
     eta = L.shape[0]
     nb = eta * r
-    # unknown x = [vec_r(beta) (eta*r), delta (r)]; row-major vectorisation:
-    # vec_r(X M) = (I kron M^T) vec_r(X); vec_r(L X N) = (L kron N^T) vec_r(X)
-    blocks = []
-    if eta:
-        blocks.append(
-            np.hstack([np.kron(np.eye(eta), M0.T) - np.kron(L, N0.T), np.zeros((eta * k, r))])
-        )
-        blocks.append(np.hstack([-np.kron(c, N0.T), M0.T]))
-    else:
-        blocks.append(M0.T)
-    blocks.append(np.hstack([np.zeros((k, nb)), N0.T]))
-    K = np.vstack(blocks) if blocks else np.zeros((0, nb + r))
-    ref = max(np.linalg.norm(np.hstack([M0, N0]), 2), np.linalg.norm(L, 2) if eta else 0.0)
+    K, ref = _pole_system(M0, N0, L, c)
     if extra is not None and len(extra):
         ex = np.atleast_2d(np.asarray(extra, dtype=float))
         nrm = np.linalg.norm(ex, axis=1)
