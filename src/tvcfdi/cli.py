@@ -81,6 +81,10 @@ ParamsOption = Annotated[
 ]
 
 
+def _names(text: str) -> list[str]:
+    return [t.strip() for t in text.split(",") if t.strip()]
+
+
 def _fmt(x: float) -> str:
     return f"{x:.6g}"
 
@@ -144,6 +148,11 @@ def model_cmd(
         help="Where d enters: motor shaft (paper Eq. 16) or nozzle gimbal.")] = Disturbance.motor,
     back_emf: Annotated[bool, typer.Option(
         "--back-emf", help="Add the back-EMF term that Eq. 8 neglects.")] = False,
+    outputs: Annotated[str | None, typer.Option(
+        help="Measured outputs, comma separated (overrides --case): any of theta_m, omega_m, "
+             "y_a, i_q, F_e.")] = None,
+    faults: Annotated[str | None, typer.Option(
+        help="Monitored sensors, comma separated, a subset of the outputs.")] = None,
 ) -> None:
     """Summarise the linear TVC synthesis model: parameters, states, modes and DC gains."""
     from tvcfdi.tvc import CASES, dc_gains, load_params, structural_mode, synthesis_model
@@ -151,9 +160,17 @@ def model_cmd(
     p = load_params(params)
     if case not in CASES:
         raise ValueError(f"--case {case!r} is unknown: choose from {', '.join(CASES)}")
-    sys_ = synthesis_model(p, case=case, disturbance=disturbance.value, back_emf=back_emf)
+    if outputs is None and faults is None:
+        sys_ = synthesis_model(p, case=case, disturbance=disturbance.value, back_emf=back_emf)
+        label = f"{case} ({CASES[case].description})"
+    else:
+        names = _names(outputs) if outputs is not None else list(CASES[case].outputs)
+        monitored = _names(faults) if faults is not None else []
+        sys_ = synthesis_model(p, outputs=names, faults=monitored, disturbance=disturbance.value,
+                               back_emf=back_emf)
+        label = f"outputs {', '.join(names)}; faults {', '.join(monitored) or 'none'}"
     out = _console()
-    out.print(f"[bold]TVC synthesis model[/] {p.name} / {case} ({CASES[case].description}); "
+    out.print(f"[bold]TVC synthesis model[/] {p.name} / {escape(label)}; "
               f"d at the {disturbance.value}{', with back-EMF' if back_emf else ''}")
 
     n, m = p.nozzle, p.motor

@@ -196,3 +196,19 @@ def test_synthesize_warns_about_a_slow_bank(tmp_path):
     result = _run("synthesize", "--rate", "1000", "--out", str(tmp_path / "f.json"))
     assert result.exit_code == 0
     assert "aliased" in result.output
+
+
+def test_model_with_custom_outputs_and_faults():
+    result = _run("model", "--outputs", "omega_m,y_a,F_e", "--faults", "F_e")
+    assert result.exit_code == 0, result.output
+    assert "inputs: v_q, d, f_F_e; outputs: omega_m, y_a, F_e" in result.output
+
+
+@pytest.mark.parametrize("args, expect", [
+    (("--outputs", "theta_m,speed"), "unknown output ['speed']"),
+    (("--outputs", "theta_m", "--faults", "y_a"), "not among the outputs"),
+])
+def test_model_unknown_sensor_exit_2(args, expect):
+    result = _run("model", *args)
+    assert result.exit_code == 2 and isinstance(result.exception, SystemExit), result.output
+    assert expect in result.output

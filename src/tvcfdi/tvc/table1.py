@@ -14,7 +14,8 @@ stable proper residual generator can achieve while decoupling ``v_q`` and ``d`` 
 
 Per case, ``isolability`` is ``"strong"`` when S = I is reachable with strong detection
 (Eq. 28), ``"weak"`` when at least one fault is isolable but S = I is not reachable with strong
-detection, and ``"none"`` when no fault is isolable.
+detection, and ``"none"`` when no fault is isolable. ("weak" thus also covers the case the
+issue's wording leaves open: every fault isolable, but not every one at DC.)
 
 The paper's own entries are kept in :data:`PAPER_TABLE1` only to be shown beside the computed
 ones and to flag disagreements; they never enter the computation.
@@ -31,7 +32,12 @@ from tvcfdi.fdi.analysis import detectable_faults
 from tvcfdi.tvc.model import CASES, synthesis_model
 from tvcfdi.tvc.params import ParameterSet
 
-# Table 1 of the paper as printed. Case 5's strong-detectability cell is empty in the source.
+# Table 1 of the paper as printed, read from the table in ../shared/reference (an OCR'd text:
+# the check marks of each row fall under Complete, Strong, then No / Weak / Strong isolability).
+# Case 5's row carries only two marks, read as Complete and Strong isolability, so its
+# strong-detectability cell is taken as empty; the text of Section 4.1 confirms the isolability
+# entries (case 2 "not possible to achieve fault isolation at all", case 3 "restores the strong
+# fault isolation", case 4 "weak fault isolability", case 5 "detected and isolated again").
 PAPER_TABLE1: dict[str, dict[str, object]] = {
     "case1": {"complete_detectability": True, "strong_detectability": True,
               "isolability": "strong"},
@@ -212,12 +218,14 @@ def explain_disagreements(row: CaseAnalysis) -> list[str]:
     p_iso = paper.get("isolability")
     if p_iso is not None and p_iso != row.isolability:
         isolable = [f for f, v in row.per_fault.items() if v["isolable"]]
-        reasons = []
+        by_reason: dict[str, list[str]] = {}
         for f, v in row.per_fault.items():
             if not v["isolable"]:
-                reasons.append(f"{f}: {_why_not_isolable(f, row)}")
+                by_reason.setdefault(_why_not_isolable(f, row), []).append(f)
             elif not v["strongly_isolable"]:
-                reasons.append(f"{f}: isolable only transiently, {_why_weak_only(f, row)}")
+                reason = f"isolable only transiently, {_why_weak_only(f, row)}"
+                by_reason.setdefault(reason, []).append(f)
+        reasons = [f"{', '.join(fs)}: {why}" for why, fs in by_reason.items()]
         if row.isolability == "weak" and p_iso == "none" and "i_q" in isolable:
             reasons.insert(0, "the current residual i_q - v_q/(L_m s + R_m) needs neither "
                            "theta_m nor the mechanics, so f_i_q stays isolable; the paper's "
