@@ -437,7 +437,10 @@ def filter_show(
 
 
 def _show_pole(z: complex) -> str:
-    return f"{z.real:.4g}" if abs(z.imag) < 1e-12 else f"{z.real:.4g}{z.imag:+.4g}j"
+    # a repeated pole splits by ~eps^(1/k) under round-off; print it as the real pole it is
+    if abs(z.imag) <= 1e-4 * max(1.0, abs(z)):
+        return f"{z.real:.4g}"
+    return f"{z.real:.4g}{z.imag:+.4g}j"
 
 
 def main() -> None:  # pragma: no cover - console-script entry

@@ -53,9 +53,22 @@ def test_orders_poles_and_structure(bank):
 @pytest.mark.parametrize("kind, torque", [("motor", 4.0), ("nozzle", 400.0)])
 def test_exact_decoupling_under_large_disturbance(params, bank, kind, torque):
     # 400 N m at the gimbal exceeds the whole nozzle load budget of the physical data (sec. 3)
+    _assert_decoupled(params, bank, kind, torque)
+
+
+@pytest.mark.parametrize("case, orders", [("case3", [3, 3, 1]), ("case5", [1, 0, 1, 3])])
+def test_force_sensor_banks_decouple_the_load(params, case, orders):
+    bank = design_bank(params, case)
+    assert [r.order for r in bank.residuals] == orders
+    np.testing.assert_array_equal(bank.structure_matrix, np.eye(len(orders), dtype=bool))
+    # designed for d at the motor (Eq. 16): exact decoupling of that disturbance
+    _assert_decoupled(params, bank, "motor", 4.0, outputs=bank.inputs[:-1])
+
+
+def _assert_decoupled(params, bank, kind, torque, outputs=("theta_m", "omega_m", "y_a", "i_q")):
     run = simulate_linear(params, 0.6, stroke_ref=_reference, disturbance_kind=kind,
                           disturbance=lambda t: torque * np.sin(2 * np.pi * 3 * t),
-                          filters=_filters(bank))
+                          filters=_filters(bank), outputs=tuple(outputs))
     z = np.column_stack([run.y, run.u])
     for i, r in enumerate(bank.residuals):
         # the size of the terms that cancel in residual i
