@@ -384,6 +384,10 @@ def _pencils(pr: _Prep, dec: list[int], nullspace: bool, tol: TolerancePolicy) -
         ref = np.linalg.norm(np.hstack([pr.A, BU]), 2) if BU.size else np.linalg.norm(pr.A, 2)
         Vc = controllable_basis(pr.A, BU, tol.threshold(max(ref, 1e-300), n + len(U)))
         Vc = Vc.reshape(n, -1)
+        if Vc.shape[1] == n:
+            # everything controllable: keep the (equilibrated) state coordinates exactly,
+            # a rotation would only add rounding to the pencil
+            Vc = np.eye(n)
         full = np.linalg.svd(Vc, full_matrices=True)[0] if Vc.shape[1] else np.eye(n)
         Vuc = full[:, Vc.shape[1]:]
     else:

@@ -235,10 +235,33 @@ def poly_nullspace(M0, N0, eta: int, tol: TolerancePolicy | None = None,
     if K.shape[0] == 0 or K.shape[1] == 0:
         vt, rank = np.eye(K.shape[1]), 0
     else:
-        _, sv, vt = np.linalg.svd(K, full_matrices=True)
+        u, sv, vt = np.linalg.svd(K, full_matrices=True)
         rank = int(np.sum(sv > tol.threshold(ref, max(K.shape))))
+        if extra is None or not len(extra):
+            vt = np.vstack([vt[:rank], _refine_null(K, u, sv, vt, rank)])
     X = vt[rank:]
     return PolyNullspace(coefs=X.reshape(X.shape[0], eta + 1, r), scale=float(scale))
+
+
+def _refine_null(K, u, sv, vt, rank, steps: int = 2) -> np.ndarray:
+    """Null vectors ``vt[rank:]`` of ``K`` polished by iterative refinement.
+
+    ``X <- X - K^+ (K X)`` with the residual ``K X`` accumulated in extended precision
+    (``np.longdouble``) and ``K^+`` from the SVD already computed (its rank-``rank``
+    part). The SVD null vectors are accurate to ``eps ||K|| / sigma_rank`` *normwise*,
+    so entries that are exactly zero (a signal the filter must not use) come out at
+    that level; after refinement they are at the rounding level of the data. The rank
+    decision is unchanged (same space, same dimension).
+    """
+    X = vt[rank:].T.copy()
+    if X.shape[1] == 0 or rank == 0:
+        return X.T
+    Kl = K.astype(np.longdouble)
+    U1, s1, V1 = u[:, :rank], sv[:rank], vt[:rank]
+    for _ in range(steps):
+        res = np.asarray(Kl @ X.astype(np.longdouble), dtype=float)
+        X = X - V1.T @ ((U1.T @ res) / s1[:, None])
+    return X.T
 
 
 def fault_constraints(L: np.ndarray, c: np.ndarray, b: np.ndarray, lam=None) -> np.ndarray:

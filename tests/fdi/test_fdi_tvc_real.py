@@ -1,0 +1,85 @@
+"""Synthesis on the real TVC models (``tvcfdi.tvc.synthesis_model(load_params())``).
+
+The library itself never imports ``tvcfdi.tvc``; the tests may. These models have
+``c_s != 0`` and the exact parameter set, unlike the hand-built matrices of
+``fdi_systems.tvc_matrices`` (kept for tests that need ``c_s = 0`` explicitly).
+
+Accuracy bound. For filters whose poles (-10) are slower than the plant frequency
+scale (``wc ~ 74 rad/s``) the realisation ``c (sI - L)^{-1} beta + delta`` does not
+cancel, so the only error sources are the rounding of the equilibrated data and of
+the orthogonal steps (``tb01pd``, ``tb01id``) on at most 7 states, each of order
+``eps`` times a modest factor. ``1e-12`` (about ``4500 eps``) is that budget; it is
+not a tuned value: the worst measured level is ``1.4e-13`` (case 3, row 0), and
+before the nullspace vectors were refined (``tvcfdi.lti.nullspace._refine_null``)
+the same quantity was ``2e-10`` (case 1), ``4e-6`` (case 3) and ``8e-11`` (case 5),
+so the test fails on that regression. The spurious gains of the decoupled fault
+channels (exactly zero for the exact filter) are bounded by the same ``1e-12``
+relative to the detected channel; before the refinement they were ``3e-8`` (case 1),
+``4e-5`` (case 3) and ``2e-6`` (case 5).
+"""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+import pytest
+from fdi_systems import decoupling_error, eval_sys
+
+from tvcfdi.fdi import efdisyn, fdimodset
+from tvcfdi.tvc import load_params, synthesis_model
+
+BOUND = 1e-12  # see the module docstring
+
+
+def real_tvc(case: str, disturbance: str = "motor"):
+    """FDIModel of a Table 1 case from the real parameter set (c_s != 0)."""
+    G = synthesis_model(load_params(), case=case, disturbance=disturbance)
+    faults = [n for n in G.input_labels if n.startswith("f_")]
+    return fdimodset(G, controls=["v_q"], disturbances=["d"], faults=faults)
+
+
+def _grid(m):
+    ev = np.abs(np.linalg.eigvals(m.matrices()[0]))
+    ev = ev[ev > 0]
+    return [1j * w for w in np.logspace(np.log10(ev.min()) - 1, np.log10(ev.max()) + 1, 9)]
+
+
+@pytest.mark.parametrize(
+    "case, disturbance, orders",
+    [
+        ("case1", "motor", [1, 0, 1]),
+        ("case1", "nozzle", [1, 0, 1]),
+        ("case3", "motor", [3, 3, 1]),
+        ("case5", "motor", [1, 0, 1, 3]),
+    ],
+)
+def test_identity_bank_on_real_model(case, disturbance, orders):
+    m = real_tvc(case, disturbance)
+    mf = len(m.faults)
+    Qs, Rs, infos = efdisyn(m, np.eye(mf), poles=[-10], fd_freq=0)
+    assert [i.order for i in infos] == orders
+    assert all(np.array_equal(i.S, np.eye(mf, dtype=bool)[[k]]) for k, i in enumerate(infos))
+    lams = _grid(m)
+    for i in range(mf):
+        dec = [m.faults[j] for j in range(mf) if j != i]
+        assert decoupling_error(m, Qs[i], list(m.disturbances) + dec, lams) <= BOUND
+        # the decoupled fault channels of the internal form vanish to the same level
+        g = np.max([np.abs(eval_sys(Rs[i].sys, lam)[0]) for lam in lams], axis=0)
+        others = [j for j in range(mf) if j != i]
+        assert g[others].max() <= BOUND * g[i]
+        poles = np.linalg.eigvals(Qs[i].sys.A) if Qs[i].order else np.zeros(0)
+        assert np.allclose(poles, -10.0, atol=1e-6 * 10)
+
+
+def test_case1_omega_m_residual_coefficients():
+    """r_omega_m of case 1 uses theta_m and omega_m only: the y_a, i_q and v_q entries
+    of its transfer function are zero to the bound (were 3e-8 relative before)."""
+    m = real_tvc("case1")
+    Qs, _, _ = efdisyn(m, np.eye(3), poles=[-10], fd_freq=0)
+    T = ct.ss2tf(Qs[0].sys)
+    coefs = {n: np.abs(np.atleast_1d(np.squeeze(T.num[0][j])))
+             for j, n in enumerate(Qs[0].sys.input_labels)}
+    ref = coefs["theta_m"].max()
+    assert ref > 0 and coefs["omega_m"].max() > 0
+    for name in ("y_a", "i_q", "v_q"):
+        assert coefs[name].max() <= BOUND * ref, name
