@@ -180,3 +180,19 @@ def test_chkspec_strong_and_genspec_agree(tvc):
     Qs, Rs, infos = efdisyn(tvc, gen, poles=[-10], fd_freq=0.0)
     np.testing.assert_array_equal(np.vstack([i.S for i in infos]).astype(int), gen)
     assert [i.order for i in infos] == least.tolist()
+
+
+def test_combination_choice_is_structured_max_min():
+    """The combination of a solution space is chosen deterministically (no random
+    trials): for two faults seen along orthogonal basis directions the best
+    candidate is their equal-weight sum, the max-min optimum (score 1/sqrt 2); a
+    basis vector (score 0 for the other fault) or a random draw would score less."""
+    from tvcfdi.fdi.synthesis import _candidates
+
+    e = np.eye(3)
+    blocks = [e[:, [0]] * 5.0, e[:, [1]] * 1e-3]  # unequal sizes: scores are normalised
+    best = _candidates(blocks, 3, 1)[0]
+    assert np.allclose(np.abs(best), [[2**-0.5, 2**-0.5, 0.0]], atol=1e-12)
+    assert _candidates(blocks, 3, 1)[0].tolist() == best.tolist()  # reproducible
+    # a fault with no response in the space cannot be helped: score 0, no exception
+    assert _candidates([e[:, [0]], np.zeros((3, 1))], 3, 1)

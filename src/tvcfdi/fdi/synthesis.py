@@ -727,18 +727,92 @@ def _rational_rank(rows_at) -> int:
                for lam in (0.37 + 1.0j, -0.11 + 2.9j, 1.7 + 0.3j))
 
 
-def _trials(q, rdim):
-    """Deterministic seeded trial combinations (orthonormal rows)."""
-    rng = np.random.default_rng(20170101)
-    trials = [np.eye(q)[:rdim]] if q == rdim else []
-    trials += [rng.standard_normal((rdim, q)) for _ in range(12)]
-    return [np.linalg.qr(h.T)[0].T if rdim > 1 else h / np.linalg.norm(h) for h in trials]
+def _realify(W: np.ndarray) -> np.ndarray:
+    """``[Re W, Im W]``: a real ``h`` has ``||h W|| = ||h [Re W, Im W]||``."""
+    W = np.asarray(W).reshape(W.shape[0], -1)
+    return np.hstack([W.real, W.imag])
+
+
+def _unit_sign(h: np.ndarray) -> np.ndarray:
+    """Unit-norm row(s) with the sign fixed (largest entry of each row positive)."""
+    h = np.atleast_2d(h).astype(float)
+    for k in range(h.shape[0]):
+        nk = np.linalg.norm(h[k])
+        if nk > 0:
+            h[k] /= nk
+            if h[k, np.argmax(np.abs(h[k]))] < 0:
+                h[k] = -h[k]
+    return h
+
+
+def _candidates(blocks, q: int, rdim: int) -> list[np.ndarray]:
+    """Deterministic combinations ``h`` (rdim x q) of a solution space, best first.
+
+    ``blocks[a]`` (q x m_a) are the responses of the solutions to the ``a``-th
+    requested fault (at the test and detection points). The target is the max-min
+    problem ``max_h min_a ||h W_a|| / ||W_a||`` (``||h|| = 1``), approached by
+    reweighted principal directions: ``h`` = dominant eigenvector(s) of
+    ``sum_a w_a W_a W_a^T / ||W_a||^2`` with ``w_a`` multiplied by ``1 / score_a``
+    after each step (so a fault the current ``h`` sees weakly gets more weight).
+    Then each fault's own dominant direction, a greedy signed sum of those
+    directions, and the solution basis itself. No random numbers: the same
+    problem always gives the same filter. Candidates are ordered by their
+    max-min score.
+    """
+    if q < rdim or rdim == 0:
+        return []
+    Ws = [_realify(W) for W in blocks]
+    Ws = [W / np.linalg.norm(W) for W in Ws if np.linalg.norm(W) > 0]
+
+    def score(h):
+        if not Ws:
+            return 0.0
+        return min(np.linalg.norm(h @ W) / np.sqrt(h.shape[0]) for W in Ws)
+
+    cands: list[np.ndarray] = []
+    if q == rdim:
+        cands.append(np.eye(q))
+    if Ws:
+        wts = np.ones(len(Ws))
+        for _ in range(6):
+            M = sum(w * (W @ W.T) for w, W in zip(wts, Ws, strict=True))
+            _, ev = np.linalg.eigh(M)
+            h = _unit_sign(ev[:, ::-1][:, :rdim].T)
+            cands.append(h)
+            sc = np.array([np.linalg.norm(h @ W) for W in Ws])
+            wts = wts / np.maximum(sc, 1e-8)
+            wts /= wts.max()
+        if rdim == 1:
+            dirs = [_unit_sign(np.linalg.svd(W, full_matrices=False)[0][:, 0])[0] for W in Ws]
+            cands += [d.reshape(1, -1) for d in dirs]
+            acc = dirs[0].copy()
+            for d in dirs[1:]:
+                opts = [acc + f * d for f in (1.0, -1.0, 0.5, -0.5, 2.0, -2.0)]
+                opts = [o for o in opts if np.linalg.norm(o) > 0]
+                if opts:
+                    acc = max(opts, key=lambda o: score(_unit_sign(o)))
+            cands.append(_unit_sign(acc))
+    if rdim == 1:
+        cands += [np.eye(q)[[i]] for i in range(q)]
+    else:
+        cands += [np.roll(np.eye(q), -k, axis=0)[:rdim] for k in range(q - rdim + 1)]
+    out: list[np.ndarray] = []
+    for h in sorted(cands, key=score, reverse=True):
+        if not any(h.shape == o.shape and np.allclose(h, o, atol=1e-12) for o in out):
+            out.append(h)
+    return out
+
+
+def _fault_blocks(V, Sv, det_f):
+    """Per requested fault, its responses at the test points and detection points."""
+    return [np.hstack([V[:, j, :], Sv[:, j, :]]) for j in det_f]
 
 
 def _best_strong_ratio(sol, P: _Pencil, j, lam) -> float:
     """Best gain ratio of fault ``j`` at ``lam`` over the trial combinations (for messages)."""
-    _, Sv, ref = _values(sol, P, [lam])
-    return max(_best_gain(h, Sv, _peak_fn(ref, h, P), j) for h in _trials(sol.dim, 1))
+    V, Sv, ref = _values(sol, P, [lam])
+    return max(_best_gain(h, Sv, _peak_fn(ref, h, P), j)
+               for h in _candidates(_fault_blocks(V, Sv, [j]), sol.dim, 1))
 
 
 def _select(sol, P: _Pencil, det_f, lams, rdim, fd_gain_tol, first=False):
@@ -754,7 +828,7 @@ def _select(sol, P: _Pencil, det_f, lams, rdim, fd_gain_tol, first=False):
         return None
     V, Sv, ref = _values(sol, P, lams)
     best, best_score = None, -1.0
-    for h in _trials(q, rdim):
+    for h in _candidates(_fault_blocks(V, Sv, det_f), q, rdim):
         score = _combo_ok(h, V, Sv, _peak_fn(ref, h, P), det_f, fd_gain_tol)
         if score is None:
             continue
@@ -774,10 +848,8 @@ def _select_full(Aq, Bq, Cq, Dq, P: _Pencil, det_f, lams, rdim, fd_gain_tol):
     V = np.zeros((nv, P.Fc.shape[1], len(pts)), dtype=complex)
     for k, lam in enumerate(pts):
         V[:, :, k] = eval_ss(Aq, Bq, Cq, Dq, lam) @ P.g_at(lam)
-    rng = np.random.default_rng(20170101)
-    trials = [np.eye(nv)[:rdim]] if rdim == nv else []
-    trials += [rng.standard_normal((rdim, nv)) for _ in range(12)]
-    for h in trials:
+    npt = len(P.pts)
+    for h in _candidates(_fault_blocks(V[:, :, :npt], V[:, :, npt:], det_f), nv, rdim):
         def peak(k, j, h=h):
             return _row_peak(Aq, Bq, h[k] @ Cq, h[k] @ Dq, P, j)
 
@@ -816,53 +888,50 @@ def _sequential(P: _Pencil, degs, rdim, poles, sdeg, smarg, det_f, lams, tol, fd
             return delta.astype(complex)
         return (c @ np.linalg.solve(lam * np.eye(L.shape[0]) - L, beta)).ravel() + delta
 
-    rng = np.random.default_rng(20170101)
-    for _ in range(12):
-        rows, hs = [], []
-        for e in sd:
-            sol = sols[e]
-            added = False
-            for _ in range(8):
-                h = rng.standard_normal(sol.dim)
-                h /= np.linalg.norm(h)
-                row = (sol.L, sol.c, np.tensordot(h, sol.betas, axes=1), h @ sol.deltas)
-                cand = rows + [row]
-                if _rational_rank(lambda lam, cand=cand: np.array(
-                        [row_eval(r, lam) for r in cand])) == len(cand):
-                    rows, added = cand, True
-                    hs.append(h)
-                    break
-            if not added:
+    def sees(e, h, j):
+        a = det_f.index(j)
+        weak, strong = flags[e]
+        if not (weak[a] and strong[a].all()):
+            return False
+        V, Sv, ref = Vs[e]
+        hh = h.reshape(1, -1)
+        return _combo_ok(hh, V, Sv, _peak_fn(ref, hh, P), [j], fd_gain_tol) is not None
+
+    # deterministic greedy: row k takes, among the candidates of its space that keep the
+    # rows rationally independent, the first that detects a fault no earlier row detects
+    rows, hs, seen = [], [], set()
+    for e in sd:
+        sol = sols[e]
+        V, Sv, _ = Vs[e]
+        pick = None
+        for hh in _candidates(_fault_blocks(V, Sv, det_f), sol.dim, 1):
+            h = hh[0]
+            row = (sol.L, sol.c, np.tensordot(h, sol.betas, axes=1), h @ sol.deltas)
+            cand = rows + [row]
+            if _rational_rank(lambda lam, cand=cand: np.array(
+                    [row_eval(r, lam) for r in cand])) < len(cand):
+                continue
+            new = {j for j in det_f if j not in seen and sees(e, h, j)}
+            if pick is None or (new and not pick[2]):
+                pick = (row, h, new)
+            if new or len(seen) == len(det_f):
                 break
-        if len(rows) < rdim:
-            continue
-        good = True
-        for a, j in enumerate(det_f):
-            seen = False
-            for e, h in zip(sd, hs, strict=True):
-                weak, strong = flags[e]
-                if not (weak[a] and strong[a].all()):
-                    continue
-                V, Sv, ref = Vs[e]
-                hh = h.reshape(1, -1)
-                if _combo_ok(hh, V, Sv, _peak_fn(ref, hh, P), [j], fd_gain_tol) is not None:
-                    seen = True
-                    break
-            if not seen:
-                good = False
-                break
-        if not good:
-            continue
-        hd = np.empty(rdim, dtype=object)
-        for k, h in enumerate(hs):
-            hd[k] = h
-        rows_ref = []
-        for e, h in zip(sd, hs, strict=True):
-            ref = Vs[e][2]
-            rows_ref.append((ref.L, ref.c, np.tensordot(h, ref.betas, axes=1), h @ ref.deltas))
-        return (*_stack_rows(rows, rdim, P.M0.shape[0]), hd,
-                _stack_rows(rows_ref, rdim, P.M0.shape[0]))
-    return None
+        if pick is None:
+            return None
+        rows.append(pick[0])
+        hs.append(pick[1])
+        seen |= pick[2]
+    if seen != set(det_f):
+        return None
+    hd = np.empty(rdim, dtype=object)
+    for k, h in enumerate(hs):
+        hd[k] = h
+    rows_ref = []
+    for e, h in zip(sd, hs, strict=True):
+        ref = Vs[e][2]
+        rows_ref.append((ref.L, ref.c, np.tensordot(h, ref.betas, axes=1), h @ ref.deltas))
+    return (*_stack_rows(rows, rdim, P.M0.shape[0]), hd,
+            _stack_rows(rows_ref, rdim, P.M0.shape[0]))
 
 
 def _stack_rows(rows, rdim, r_):
@@ -961,9 +1030,27 @@ def _explain_infeasible(P: _Pencil, det_f, freqs, lams, fnames, tol, degs, poles
                     "reference denominator, independent of the requested poles); pass "
                     "fd_gain_tol below it to accept such a filter"
                 )
+    # every fault alone passes: report the best joint combination and its weakest fault
+    V, Sv, ref = _values(sol, P, lams)
+    best = None
+    for h in _candidates(_fault_blocks(V, Sv, det_f), sol.dim, 1):
+        per = []
+        for j in det_f:
+            nj = np.linalg.norm(h @ V[:, j, :]) / max(np.linalg.norm(V[:, j, :]), 1e-300)
+            gj = _best_gain(h, Sv, _peak_fn(ref, h, P), j) if lams else np.inf
+            per.append((min(nj / 1e-3, gj / fd_gain_tol), j, nj, gj))
+        worst = min(per)
+        if best is None or worst[0] > best[0]:
+            best = worst
+    what = (f"best combination: fault '{fnames[best[1]]}' has relative response "
+            f"{best[2]:.3g} (needs >= 1e-3)"
+            + (f" and gain ratio {best[3]:.3g} (needs >= {fd_gain_tol:g})" if lams else "")
+            if best is not None else "the solution space is empty")
     raise FDISynthesisError(
-        "no filter combination satisfies the detection requirements "
-        f"for faults {[fnames[j] for j in det_f]} jointly (try rdim=1 or fewer faults per row)"
+        f"each fault of {[fnames[j] for j in det_f]} is detectable alone by a filter of "
+        f"degree <= {eta}, but no combination tried detects them jointly ({what}; the "
+        "candidates are deterministic: reweighted max-min directions of the fault "
+        "responses and the solution basis); try rdim > 1 or fewer faults per row"
     )
 
 
