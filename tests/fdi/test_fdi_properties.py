@@ -69,6 +69,17 @@ def _feasible_rows(rng, m, nrows=3):
     if cand.shape[0] == 0:
         cand = np.ones((1, mf), dtype=int)
     rd, orders, least = fdichkspec(m, cand)
+    # every candidate row, feasible or not, against the ab08nd oracle: the row is
+    # feasible iff the nullspace of [Gd Gf_dec] is nonempty and appending any fault
+    # to detect lowers its dimension (Eq. 24); then rdims = its dimension, orders =
+    # the sum of the left Kronecker indices, least order = the smallest
+    for i, row in enumerate(cand):
+        dec = [j for j in range(mf) if row[j] == 0]
+        lo, kronl = _oracle_least_order(m, dec)
+        ok = bool(kronl) and all(len(_oracle_least_order(m, dec + [j])[1]) < len(kronl)
+                                 for j in range(mf) if row[j] != 0)
+        assert (rd[i], orders[i], least[i]) == (
+            (len(kronl), sum(kronl), lo) if ok else (0, -1, -1)), row.tolist()
     keep = rd > 0
     return cand[keep][:nrows], rd[keep][:nrows], orders[keep][:nrows], least[keep][:nrows]
 
