@@ -1,44 +1,32 @@
-"""Shared plant builders for the FDI tests (plain matrices, no tvcfdi.tvc import)."""
+"""Shared plant builders for the FDI tests (TVC models from ``tvcfdi.tvc``)."""
 
 from __future__ import annotations
 
 import control as ct
 import numpy as np
 
-TVC = dict(Jg=20.0, ke=1000.0, be=30.0, ks=3e7, La=0.25, Lg=7.96e-4, eta=0.9, Ja=2.2e-4,
-           ba=1e-4, kt=0.6, Rm=0.5, Lm=1e-3)
+from tvcfdi.tvc import load_params, synthesis_model
 
 
-def tvc_matrices(force_sensor: bool = False):
-    """Linear TVC/EMA model (paper Eqs. 17-18, 29) from the physical constants."""
-    P = TVC
-    a = 1.0 / P["Jg"]
-    ks, La, Lg, eta, Ja = P["ks"], P["La"], P["Lg"], P["eta"], P["Ja"]
-    A = np.array([
-        [0, 1, 0, 0, 0],
-        [-a * (P["ke"] + La**2 * ks), -a * P["be"], a * ks * Lg * La, 0, 0],
-        [0, 0, 0, 1, 0],
-        [Lg * ks * La / (eta * Ja), 0, -(Lg**2) * ks / (eta * Ja), -P["ba"] / Ja, P["kt"] / Ja],
-        [0, 0, 0, 0, -P["Rm"] / P["Lm"]],
-    ])
-    Bu = np.array([[0], [0], [0], [0], [1 / P["Lm"]]])
-    Bd = np.array([[0], [0], [0], [1 / Ja], [0]])
-    C = np.array([[0, 0, 1, 0, 0], [0, 0, 0, 1, 0], [0, 0, Lg, 0, 0], [0, 0, 0, 0, 1.0]])
-    outputs = ["theta_m", "omega_m", "y_a", "i_q"]
-    if force_sensor:
-        C = np.vstack([C, [-La * ks, 0, Lg * ks, 0, 0]])
-        outputs = outputs + ["F_e"]
-    return A, np.hstack([Bu, Bd]), C, np.zeros((C.shape[0], 2)), outputs
+def tvc_plant(case: str, disturbance: str = "motor") -> ct.StateSpace:
+    """Plant part ``[v_q, d] -> outputs`` of a Table 1 case of the real TVC model.
+
+    Built by ``tvcfdi.tvc.synthesis_model(load_params(), case=...)`` (tests may import
+    ``tvcfdi.tvc``; the library may not), so the tests see the real parameter set,
+    ``c_s != 0`` included, and not a hand copy of the physics.
+    """
+    G = synthesis_model(load_params(), case=case, disturbance=disturbance)
+    cols = [list(G.input_labels).index(n) for n in ("v_q", "d")]
+    return ct.ss(G.A, G.B[:, cols], G.C, G.D[:, cols], inputs=["v_q", "d"],
+                 outputs=list(G.output_labels))
 
 
 def tvc_case1():
-    A, B, C, D, outs = tvc_matrices()
-    return ct.ss(A, B, C, D, inputs=["v_q", "d"], outputs=outs)
+    return tvc_plant("case1")
 
 
 def tvc_case5():
-    A, B, C, D, outs = tvc_matrices(force_sensor=True)
-    return ct.ss(A, B, C, D, inputs=["v_q", "d"], outputs=outs)
+    return tvc_plant("case5")
 
 
 def tf_matrix(entries):

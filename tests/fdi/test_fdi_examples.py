@@ -129,7 +129,10 @@ def test_tvc_case1_filter_shapes(tvc1):
     q1_0 = eval_sys(Qs[0].sys, 0.0)[0]
     assert abs(q1_0[0]) < 1e-9 * np.abs(q1_0).max()  # theta_m channel vanishes at DC
     q2 = np.asarray(Qs[1].sys.D)[0]
-    Lg = 7.96e-4
+    A, B, C = (np.asarray(x) for x in (m.sys.A, m.sys.B, m.sys.C))
+    Lg = C[2, 2] / C[0, 2]  # y_a = L_g theta_m (real parameter set)
+    Lm = 1.0 / B[4, 0]  # i_q' = (v_q - R_m i_q) / L_m
+    Rm = -A[4, 4] * Lm
     # r2 = y_a - Lg theta_m (up to scale); no omega_m, i_q, v_q
     assert q2[0] / q2[2] == pytest.approx(-Lg, rel=1e-9)
     assert np.abs(q2[[1, 3, 4]]).max() < 1e-9 * abs(q2[2])
@@ -137,7 +140,7 @@ def test_tvc_case1_filter_shapes(tvc1):
     for lam in (2j, 50j):
         q3 = eval_sys(Qs[2].sys, lam)[0]
         assert np.abs(q3[:3]).max() < 1e-8 * np.abs(q3).max()
-        assert q3[3] / q3[4] == pytest.approx(-(1e-3 * lam + 0.5), rel=1e-8)
+        assert q3[3] / q3[4] == pytest.approx(-(Lm * lam + Rm), rel=1e-8)
     scond, beta, gamma = fdiscond(Rs[2], SFDI=[[0, 0, 1]], freq=[0.0])
     assert scond[0] == pytest.approx(1.0)
     assert is_strongly_detectable(m, [0.0])

@@ -774,14 +774,17 @@ def _candidates(blocks, q: int, rdim: int) -> list[np.ndarray]:
         cands.append(np.eye(q))
     if Ws:
         wts = np.ones(len(Ws))
-        for _ in range(6):
+        its = []
+        for _ in range(40):
             M = sum(w * (W @ W.T) for w, W in zip(wts, Ws, strict=True))
             _, ev = np.linalg.eigh(M)
             h = _unit_sign(ev[:, ::-1][:, :rdim].T)
-            cands.append(h)
+            its.append(h)
             sc = np.array([np.linalg.norm(h @ W) for W in Ws])
             wts = wts / np.maximum(sc, 1e-8)
             wts /= wts.max()
+        its.sort(key=score, reverse=True)
+        cands += its[:3]
         if rdim == 1:
             dirs = [_unit_sign(np.linalg.svd(W, full_matrices=False)[0][:, 0])[0] for W in Ws]
             cands += [d.reshape(1, -1) for d in dirs]
@@ -804,8 +807,18 @@ def _candidates(blocks, q: int, rdim: int) -> list[np.ndarray]:
 
 
 def _fault_blocks(V, Sv, det_f):
-    """Per requested fault, its responses at the test points and detection points."""
-    return [np.hstack([V[:, j, :], Sv[:, j, :]]) for j in det_f]
+    """Per requested fault, its responses at the test points and at the detection points.
+
+    Both parts are normalised separately (each is one criterion of
+    :func:`_combo_ok`; the detection-point values over the reference denominator
+    can be orders of magnitude larger and must not hide the other).
+    """
+    out = []
+    for j in det_f:
+        parts = [X[:, j, :] for X in (V, Sv) if X.shape[2]]
+        parts = [X / np.linalg.norm(X) for X in parts if np.linalg.norm(X) > 0]
+        out.append(np.hstack(parts) if parts else V[:, j, :])
+    return out
 
 
 def _best_strong_ratio(sol, P: _Pencil, j, lam) -> float:
