@@ -7,7 +7,8 @@
 * baselines on the same plants: slycot ``ab08nd`` (zeros and Kronecker structure of the
   system pencil, one call) and ``control.ss2tf`` (transfer-matrix conversion).
 
-The matrices are built here from the physical constants (no tvcfdi.tvc import).
+The plants come from ``tvcfdi.tvc.synthesis_model(load_params(), case=...)`` (the real
+parameter set; benchmarks may import ``tvcfdi.tvc``, the library may not).
 Run: ``.venv/bin/python -m pytest benchmarks/bench_fdi.py --benchmark-only -o addopts=""``.
 """
 
@@ -19,40 +20,23 @@ import pytest
 import slycot
 
 from tvcfdi.fdi import efdisyn, fdigenspec, fdimodset
-
-P = dict(Jg=20.0, ke=1000.0, be=30.0, ks=3e7, La=0.25, Lg=7.96e-4, eta=0.9, Ja=2.2e-4,
-         ba=1e-4, kt=0.6, Rm=0.5, Lm=1e-3)
+from tvcfdi.tvc import load_params, synthesis_model
 
 
-def _tvc(force_sensor: bool) -> ct.StateSpace:
-    a = 1.0 / P["Jg"]
-    ks, La, Lg, eta, Ja = P["ks"], P["La"], P["Lg"], P["eta"], P["Ja"]
-    A = np.array([
-        [0, 1, 0, 0, 0],
-        [-a * (P["ke"] + La**2 * ks), -a * P["be"], a * ks * Lg * La, 0, 0],
-        [0, 0, 0, 1, 0],
-        [Lg * ks * La / (eta * Ja), 0, -(Lg**2) * ks / (eta * Ja), -P["ba"] / Ja, P["kt"] / Ja],
-        [0, 0, 0, 0, -P["Rm"] / P["Lm"]],
-    ])
-    B = np.array([[0, 0], [0, 0], [0, 0], [0, 1 / Ja], [1 / P["Lm"], 0]])
-    C = np.array([[0, 0, 1, 0, 0], [0, 0, 0, 1, 0], [0, 0, Lg, 0, 0], [0, 0, 0, 0, 1.0]])
-    outs = ["theta_m", "omega_m", "y_a", "i_q"]
-    if force_sensor:
-        C = np.vstack([C, [-La * ks, 0, Lg * ks, 0, 0]])
-        outs.append("F_e")
-    return ct.ss(A, B, C, np.zeros((C.shape[0], 2)), inputs=["v_q", "d"], outputs=outs)
+def _case(case: str):
+    G = synthesis_model(load_params(), case=case)
+    faults = [n for n in G.input_labels if n.startswith("f_")]
+    return fdimodset(G, controls=["v_q"], disturbances=["d"], faults=faults)
 
 
 @pytest.fixture(scope="module")
 def case1():
-    return fdimodset(_tvc(False), controls=["v_q"], disturbances=["d"],
-                     faults_sen=["omega_m", "y_a", "i_q"])
+    return _case("case1")
 
 
 @pytest.fixture(scope="module")
 def case5():
-    return fdimodset(_tvc(True), controls=["v_q"], disturbances=["d"],
-                     faults_sen=["omega_m", "y_a", "i_q", "F_e"])
+    return _case("case5")
 
 
 def _ab08nd(sysm):
