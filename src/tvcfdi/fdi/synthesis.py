@@ -764,27 +764,33 @@ def _candidates(blocks, q: int, rdim: int) -> list[np.ndarray]:
     Ws = [_realify(W) for W in blocks]
     Ws = [W / np.linalg.norm(W) for W in Ws if np.linalg.norm(W) > 0]
 
-    def score(h):
+    grams = np.stack([W @ W.T for W in Ws]) if Ws else np.zeros((0, q, q))
+
+    def score(h):  # min_a ||h W_a|| (rows averaged), from the Gram matrices
         if not Ws:
             return 0.0
-        return min(np.linalg.norm(h @ W) / np.sqrt(h.shape[0]) for W in Ws)
+        v = np.einsum("ki,aij,kj->a", h, grams, h) / h.shape[0]
+        return float(np.sqrt(max(v.min(), 0.0)))
 
     cands: list[np.ndarray] = []
     if q == rdim:
         cands.append(np.eye(q))
     if Ws:
         wts = np.ones(len(Ws))
-        its = []
-        for _ in range(40):
-            M = sum(w * (W @ W.T) for w, W in zip(wts, Ws, strict=True))
-            _, ev = np.linalg.eigh(M)
+        its, stale, top = [], 0, -1.0
+        for _ in range(40):  # stops after 4 steps without improvement
+            _, ev = np.linalg.eigh(np.tensordot(wts, grams, axes=1))
             h = _unit_sign(ev[:, ::-1][:, :rdim].T)
-            its.append(h)
-            sc = np.array([np.linalg.norm(h @ W) for W in Ws])
+            sc = np.sqrt(np.maximum(np.einsum("ki,aij,kj->a", h, grams, h), 0.0))
+            its.append((sc.min(), h))
+            stale = 0 if sc.min() > top * (1 + 1e-6) else stale + 1
+            top = max(top, sc.min())
+            if stale >= 4:
+                break
             wts = wts / np.maximum(sc, 1e-8)
             wts /= wts.max()
-        its.sort(key=score, reverse=True)
-        cands += its[:3]
+        its.sort(key=lambda t: -t[0])
+        cands += [h for _, h in its[:3]]
         if rdim == 1:
             dirs = [_unit_sign(np.linalg.svd(W, full_matrices=False)[0][:, 0])[0] for W in Ws]
             cands += [d.reshape(1, -1) for d in dirs]
@@ -800,8 +806,10 @@ def _candidates(blocks, q: int, rdim: int) -> list[np.ndarray]:
     else:
         cands += [np.roll(np.eye(q), -k, axis=0)[:rdim] for k in range(q - rdim + 1)]
     out: list[np.ndarray] = []
-    for h in sorted(cands, key=score, reverse=True):
-        if not any(h.shape == o.shape and np.allclose(h, o, atol=1e-12) for o in out):
+    scores = [score(h) for h in cands]
+    for k in sorted(range(len(cands)), key=lambda k: -scores[k]):
+        h = cands[k]
+        if not any(h.shape == o.shape and np.abs(h - o).max() <= 1e-12 for o in out):
             out.append(h)
     return out
 
