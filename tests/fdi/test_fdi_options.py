@@ -196,3 +196,13 @@ def test_combination_choice_is_structured_max_min():
     assert _candidates(blocks, 3, 1)[0].tolist() == best.tolist()  # reproducible
     # a fault with no response in the space cannot be helped: score 0, no exception
     assert _candidates([e[:, [0]], np.zeros((3, 1))], 3, 1)
+
+
+def test_unknown_synthesis_option_is_rejected():
+    from tvcfdi.fdi import efdisyn, efdsyn
+
+    m = fdimodset(varga_54(), controls=[0], faults=[0], faults_sen=[1])
+    with pytest.raises(TypeError, match="unexpected synthesis option.*'pole'"):
+        efdsyn(m, pole=[-1.0])
+    with pytest.raises(TypeError, match="unexpected synthesis option"):
+        efdisyn(m, [[1, 1]], fdfreq=0.0)

@@ -452,11 +452,10 @@ def is_strongly_isolable(sysf: FDIModel, SFDI=None, freqs=0.0, **kw) -> bool:
 
     Examples
     --------
-    >>> import control as ct
+    >>> import control as ct, numpy as np
     >>> from tvcfdi.fdi import fdimodset
-    >>> G = ct.ss([[-1.0]], [[1.0, 1.0]], [[1.0], [1.0], [1.0]], [[0.0, 0.0]] * 3)
-    >>> m = fdimodset(G, controls=[0], disturbances=[1], faults_sen=[0, 1, 2])
-    >>> is_strongly_isolable(m, [[0, 1, 1], [1, 0, 1], [1, 1, 0]])
+    >>> m = fdimodset(ct.ss(-2.0, 1.0, np.ones((3, 1)), 0.0), controls=[0], faults_sen=[0, 1, 2])
+    >>> is_strongly_isolable(m)  # three sensors of one signal, u known
     True
     """
     mf = len(sysf.faults)

@@ -423,24 +423,30 @@ def _pencils(pr: _Prep, dec: list[int], nullspace: bool, tol: TolerancePolicy) -
         rows.append(np.zeros((mu, len(pr.ifa))))
     P = _Pencil(pr=pr, dec=list(dec), nullspace=nullspace, M0=M0, N0=N0, Tq=Tq, nc=nc, Vc=Vc,
                 Vuc=Vuc, A_uc=Vuc.T @ pr.A @ Vuc, H=H, Fc=np.vstack(rows),
-                Fuc=Vuc.T @ Bf / nrm, pts=_plant_points(pr), tol=tol, scale=_plant_scale(pr))
+                Fuc=Vuc.T @ Bf / nrm, pts=_points(pr.A, pr.dt), tol=tol, scale=_plant_scale(pr))
     return P
 
 
-def _plant_scale(pr: _Prep) -> float:
-    """Frequency scale of the plant (geometric mean of |eig A|; 1 in discrete time)."""
-    if _is_discrete(pr.dt):
+def _freq_scale(A, dt) -> float:
+    """Frequency scale of a plant (geometric mean of |eig A|; 1 in discrete time)."""
+    if _is_discrete(dt):
         return 1.0
-    ev = np.abs(np.linalg.eigvals(pr.A)) if pr.n else np.array([1.0])
+    ev = np.abs(np.linalg.eigvals(A)) if A.shape[0] else np.array([1.0])
     ev = ev[ev > 0]
     return float(np.exp(np.mean(np.log(ev)))) if ev.size else 1.0
 
 
-def _plant_points(pr: _Prep) -> np.ndarray:
-    if _is_discrete(pr.dt):
-        return np.array([0.5 * np.exp(1j * (0.3 + k * 0.7)) for k in range(-2, 3)])
-    wc = _plant_scale(pr)
-    return np.array([(0.37 + 1.0j) * wc * 10.0**k for k in range(-2, 3)])
+def _points(A, dt, ks=range(-2, 3)) -> np.ndarray:
+    """Fixed complex test points on the plant's frequency scale (one per ``k``)."""
+    if _is_discrete(dt):
+        return np.array([0.5 * np.exp(1j * (0.3 + k * 0.7)) for k in ks])
+    wc = _freq_scale(A, dt)
+    return np.array([(0.37 + 1.0j) * wc * 10.0**k for k in ks])
+
+
+def _plant_scale(pr: _Prep) -> float:
+    """Frequency scale of the (equilibrated) plant, see :func:`_freq_scale`."""
+    return _freq_scale(pr.A, pr.dt)
 
 
 def _basis_degrees(P: _Pencil, tol) -> list[int]:
@@ -1079,19 +1085,12 @@ def _check_decoupling(model: FDIModel, Qm, dec_cols: list[int], tol_rel=1e-7):
     """Verify ``Q(lam) [G_x; I_u or 0](lam) = 0`` for x in [u, d, f_dec] at test points."""
     A, B, C, D = model.matrices()
     AQ, BQ, CQ, DQ = Qm
-    n = A.shape[0]
     mu = len(model.controls)
-    ev = np.abs(np.linalg.eigvals(A)) if n else np.array([1.0])
-    ev = ev[ev > 0]
-    wc = float(np.exp(np.mean(np.log(ev)))) if ev.size else 1.0
     cols = list(model.controls) + dec_cols
     if not cols:
         return 0.0
     worst = 0.0
-    for k in (-1, 0, 1):
-        lam = (0.37 + 1.0j) * wc * 10.0**k
-        if _is_discrete(model.sys.dt):
-            lam = 0.5 * np.exp(1j * (0.3 + k * 0.9))
+    for lam in _points(A, model.sys.dt, ks=(-1, 0, 1)):
         G = eval_ss(A, B[:, cols], C, D[:, cols], lam)
         Ge = np.vstack([G, np.hstack([np.eye(mu), np.zeros((mu, len(dec_cols)))])])
         Q = eval_ss(AQ, BQ, CQ, DQ, lam)
@@ -1104,29 +1103,16 @@ def _check_decoupling(model: FDIModel, Qm, dec_cols: list[int], tol_rel=1e-7):
     return worst
 
 
-def _test_points(model: FDIModel) -> np.ndarray:
-    A = model.matrices()[0]
-    n = A.shape[0]
-    if _is_discrete(model.sys.dt):
-        return np.array([0.5 * np.exp(1j * (0.3 + k * 0.7)) for k in range(-2, 3)])
-    ev = np.abs(np.linalg.eigvals(A)) if n else np.array([1.0])
-    ev = ev[ev > 0]
-    wc = float(np.exp(np.mean(np.log(ev)))) if ev.size else 1.0
-    return np.array([(0.37 + 1.0j) * wc * 10.0**k for k in range(-2, 3)])
-
-
 def _reference_gains(model: FDIModel, pr: _Prep, Qm):
     """``||Q_s,i(lam)|| * ||diag(1/row_scale) G_fj(lam)||`` at the test points."""
     A, B, C, D = model.matrices()
-    pts = _test_points(model)
-    p = C.shape[0]
+    pts = _points(A, model.sys.dt)
     sq = np.concatenate([pr.row_scale, 1.0 / pr.col_scale[pr.iu]])
     out = np.zeros((pts.size, Qm[2].shape[0], len(model.faults)))
     for k, lam in enumerate(pts):
         Gf = eval_ss(A, B[:, model.faults], C, D[:, model.faults], lam) / pr.row_scale[:, None]
         Qs = eval_ss(*Qm, lam) * sq
         out[k] = np.linalg.norm(Qs, axis=1)[:, None] * np.linalg.norm(Gf, axis=0)[None, :]
-    del p
     return pts, out
 
 
@@ -1193,35 +1179,32 @@ def _run(model, dec_f, det_f, k, opts):
     return Q, R, info
 
 
-def _opts(sdeg, smarg, poles, rdim, nullspace, simple, minimal, fd_freq, fd_tol, fd_gain_tol,
-          atol, rtol):
-    return dict(sdeg=sdeg, smarg=smarg, poles=poles, rdim=rdim, nullspace=nullspace,
-                simple=simple, minimal=minimal, fd_freq=fd_freq, fd_tol=fd_tol,
-                fd_gain_tol=fd_gain_tol, atol=atol, rtol=rtol)
+#: the synthesis options shared by :func:`efdsyn` and :func:`efdisyn`, with defaults
+SYNTHESIS_OPTIONS = dict(sdeg=None, smarg=None, poles=None, rdim=None, nullspace=True,
+                         simple=False, minimal=True, fd_freq=None, fd_tol=1e-4,
+                         fd_gain_tol=1e-2, atol=0.0, rtol=None)
 
 
-def efdsyn(
-    sysf: FDIModel,
-    *,
-    sdeg=None,
-    smarg=None,
-    poles=None,
-    rdim=None,
-    nullspace=True,
-    simple=False,
-    minimal=True,
-    fd_freq=None,
-    fd_tol=1e-4,
-    fd_gain_tol=1e-2,
-    atol=0.0,
-    rtol=None,
-):
+def _opts(options: dict) -> dict:
+    """The options of one call, completed with the defaults; unknown names raise."""
+    bad = sorted(set(options) - set(SYNTHESIS_OPTIONS))
+    if bad:
+        raise TypeError(f"unexpected synthesis option(s) {bad}; valid: "
+                        f"{sorted(SYNTHESIS_OPTIONS)}")
+    return {**SYNTHESIS_OPTIONS, **options}
+
+
+def efdsyn(sysf: FDIModel, **options):
     """Exact fault detection filter (complete detection of all faults).
 
     Parameters
     ----------
     sysf : FDIModel
         Synthesis model (see :func:`fdimodset`).
+
+    Keyword options (all optional, defaults in :data:`SYNTHESIS_OPTIONS`; an unknown
+    name raises ``TypeError``):
+
     sdeg : float, optional
         Stability degree: filter poles not given in ``poles`` are placed at
         ``sdeg`` (default ``-0.05``, discrete ``0.95``).
@@ -1278,36 +1261,19 @@ def efdsyn(
     >>> info.order, info.S.astype(int).tolist()
     (1, [[1, 1]])
     """
-    opts = _opts(sdeg, smarg, poles, rdim, nullspace, simple, minimal, fd_freq, fd_tol,
-                 fd_gain_tol, atol, rtol)
+    opts = _opts(options)
     mf = len(sysf.faults)
     if mf == 0:
         raise FDISynthesisError("the model has no fault inputs")
     return _run(sysf, [], list(range(mf)), 1, opts)
 
 
-def efdisyn(
-    sysf: FDIModel,
-    SFDI,
-    *,
-    sdeg=None,
-    smarg=None,
-    poles=None,
-    rdim=None,
-    nullspace=True,
-    simple=False,
-    minimal=True,
-    fd_freq=None,
-    fd_tol=1e-4,
-    fd_gain_tol=1e-2,
-    atol=0.0,
-    rtol=None,
-):
+def efdisyn(sysf: FDIModel, SFDI, **options):
     """Bank of exact fault detection and isolation filters, one per row of ``SFDI``.
 
     Row ``i`` of ``SFDI`` (0/1, one column per fault) requests a filter
     sensitive to the faults marked 1 and decoupled from the faults marked 0.
-    Options as in :func:`efdsyn`.
+    Keyword options as in :func:`efdsyn` (:data:`SYNTHESIS_OPTIONS`).
 
     Returns
     -------
@@ -1317,16 +1283,15 @@ def efdisyn(
 
     Examples
     --------
-    >>> import control as ct
+    >>> import control as ct, numpy as np
     >>> from tvcfdi.fdi import fdimodset
-    >>> G = ct.ss([[-1.0]], [[1.0, 1.0]], [[1.0], [1.0], [1.0]], [[0.0, 0.0]] * 3)
-    >>> m = fdimodset(G, controls=[0], disturbances=[1], faults_sen=[0, 1, 2])
-    >>> Qs, Rs, infos = efdisyn(m, [[0, 1, 1], [1, 0, 1], [1, 1, 0]])
+    >>> G = ct.ss(-1.0, [[1.0, 1.0]], np.ones((3, 1)), 0.0)  # inputs u, d; 3 equal sensors
+    >>> Qs, Rs, infos = efdisyn(fdimodset(G, controls=[0], disturbances=[1],
+    ...                                   faults_sen=[0, 1, 2]), 1 - np.eye(3))
     >>> [i.order for i in infos]
     [0, 0, 0]
     """
-    opts = _opts(sdeg, smarg, poles, rdim, nullspace, simple, minimal, fd_freq, fd_tol,
-                 fd_gain_tol, atol, rtol)
+    opts = _opts(options)
     S = np.atleast_2d(np.asarray(SFDI)).astype(int)
     mf = len(sysf.faults)
     if S.shape[1] != mf:

@@ -226,21 +226,30 @@ def poly_nullspace(M0, N0, eta: int, tol: TolerancePolicy | None = None,
         K[j * k : (j + 1) * k, j * r : (j + 1) * r] = M0.T
         K[(j + 1) * k : (j + 2) * k, j * r : (j + 1) * r] = -N0.T
     ref = np.linalg.norm(np.hstack([M0, N0]), 2) if M0.size else 0.0
+    X = _null_rows(K, ref, extra, tol)
+    return PolyNullspace(coefs=X.reshape(X.shape[0], eta + 1, r), scale=float(scale))
+
+
+def _null_rows(K, ref: float, extra, tol: TolerancePolicy) -> np.ndarray:
+    """Orthonormal rows spanning ``{x : K x = 0, extra x = 0}`` (one SVD, one rank decision).
+
+    ``extra`` rows are scaled to ``max(ref, 1)`` so that one threshold (reference
+    ``ref``, the norm of the pencil equations) covers all rows. Without ``extra`` the
+    null vectors are polished by :func:`_refine_null`; with it only the dimension is
+    used by the callers.
+    """
     if extra is not None and len(extra):
         ex = np.atleast_2d(np.asarray(extra, dtype=float))
         nrm = np.linalg.norm(ex, axis=1)
         keep = nrm > 0
-        ex = ex[keep] / nrm[keep, None] * max(ref, 1.0)
-        K = np.vstack([K, ex])
+        K = np.vstack([K, ex[keep] / nrm[keep, None] * max(ref, 1.0)])
     if K.shape[0] == 0 or K.shape[1] == 0:
-        vt, rank = np.eye(K.shape[1]), 0
-    else:
-        u, sv, vt = np.linalg.svd(K, full_matrices=True)
-        rank = int(np.sum(sv > tol.threshold(ref, max(K.shape))))
-        if extra is None or not len(extra):
-            vt = np.vstack([vt[:rank], _refine_null(K, u, sv, vt, rank)])
-    X = vt[rank:]
-    return PolyNullspace(coefs=X.reshape(X.shape[0], eta + 1, r), scale=float(scale))
+        return np.eye(K.shape[1])
+    u, sv, vt = np.linalg.svd(K, full_matrices=True)
+    rank = int(np.sum(sv > tol.threshold(ref, max(K.shape))))
+    if extra is None or not len(extra):
+        return _refine_null(K, u, sv, vt, rank)
+    return vt[rank:]
 
 
 def _refine_null(K, u, sv, vt, rank, steps: int = 2) -> np.ndarray:
@@ -366,18 +375,7 @@ def pole_nullspace(M0, N0, poles, tol: TolerancePolicy | None = None,
     eta = L.shape[0]
     nb = eta * r
     K, ref = _pole_system(M0, N0, L, c)
-    if extra is not None and len(extra):
-        ex = np.atleast_2d(np.asarray(extra, dtype=float))
-        nrm = np.linalg.norm(ex, axis=1)
-        keep = nrm > 0
-        ex = ex[keep] / nrm[keep, None] * max(ref, 1.0)
-        K = np.vstack([K, ex])
-    if K.shape[0] == 0:
-        vt, rank = np.eye(K.shape[1]), 0
-    else:
-        _, s, vt = np.linalg.svd(K, full_matrices=True)
-        rank = int(np.sum(s > tol.threshold(ref, max(K.shape))))
-    X = vt[rank:]  # q x (nb + r)
+    X = _null_rows(K, ref, extra, tol)  # q x (nb + r)
     q = X.shape[0]
     betas = X[:, :nb].reshape(q, eta, r)
     deltas = X[:, nb:]
