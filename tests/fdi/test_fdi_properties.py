@@ -126,15 +126,22 @@ def _check_plant(seed: int):
     return m, S, rd, [i.order for i in infos], [fditspec(R).astype(int) for R in Rs]
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.integers(0, 2**31 - 1))
+def _seeds(n: int, slow: bool = False):
+    """Hypothesis-driven test over ``n`` plant seeds (``slow``: excluded by default)."""
+    def deco(fn):
+        t = settings(max_examples=n, deadline=None,
+                     suppress_health_check=[HealthCheck.too_slow])(
+            given(st.integers(0, 2**31 - 1))(fn))
+        return pytest.mark.slow(t) if slow else t
+    return deco
+
+
+@_seeds(25)
 def test_random_plants(seed):
     _check_plant(seed)
 
 
-@pytest.mark.slow
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.integers(0, 2**31 - 1))
+@_seeds(150, slow=True)
 def test_random_plants_many(seed):
     _check_plant(seed)
 
@@ -173,15 +180,12 @@ def _invariance(seed):
         np.testing.assert_array_equal(fditspec(R).astype(int), s0)
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.integers(0, 2**31 - 1))
+@_seeds(12)
 def test_invariance_under_state_transformation_and_io_scaling(seed):
     _invariance(seed)
 
 
-@pytest.mark.slow
-@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.integers(0, 2**31 - 1))
+@_seeds(80, slow=True)
 def test_invariance_many(seed):
     _invariance(seed)
 
@@ -200,8 +204,7 @@ def _check_rdim2(seed):
         np.testing.assert_array_equal(infos[0].S.any(axis=0).astype(int), row)
 
 
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.integers(0, 2**31 - 1))
+@_seeds(8)
 def test_rdim2_order_is_sum_of_two_smallest_indices(seed):
     _check_rdim2(seed)
 
@@ -230,8 +233,7 @@ def _rank_oracle_genspec(m):
     return sigs
 
 
-@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.integers(0, 2**31 - 1))
+@_seeds(10)
 def test_fdigenspec_matches_rank_oracle(seed):
     _, m = _plant(seed)
     got = {tuple(r) for r in fdigenspec(m).tolist()}
@@ -278,14 +280,12 @@ def _check_full_basis(seed):
             assert np.all(np.linalg.eigvals(Q.sys.A).real < 0)
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.integers(0, 2**31 - 1))
+@_seeds(6)
 def test_full_and_simple_basis_filters(seed):
     _check_full_basis(seed)
 
 
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.integers(0, 2**31 - 1))
+@_seeds(8)
 def test_nullspace_routes_agree(seed):
     rng, m = _plant(seed)
     S, _, _, least = _feasible_rows(rng, m)

@@ -93,18 +93,7 @@ def test_every_public_function_and_class_has_an_example(modname):
     assert missing == []
 
 
-@pytest.mark.parametrize(
-    "modname",
-    [
-        "tvcfdi.lti.tolerance",
-        "tvcfdi.lti.pencil",
-        "tvcfdi.lti.nullspace",
-        "tvcfdi.lti.ss",
-        "tvcfdi.fdi.model",
-        "tvcfdi.fdi.synthesis",
-        "tvcfdi.fdi.analysis",
-    ],
-)
+@pytest.mark.parametrize("modname", MODULES)
 def test_doctests(modname):
     mod = importlib.import_module(modname)
     res = doctest.testmod(mod, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
