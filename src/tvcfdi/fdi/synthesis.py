@@ -931,8 +931,28 @@ def _sequential(P: _Pencil, degs, rdim, poles, sdeg, smarg, det_f, lams, tol, fd
         sol = sols[e]
         V, Sv, _ = Vs[e]
         pick = None
-        for hh in _candidates(_fault_blocks(V, Sv, det_f), sol.dim, 1):
-            h = hh[0]
+        prev = np.array([h for e2, h in zip(sd[:len(hs)], hs, strict=True) if e2 == e])
+        prev = prev.reshape(-1, sol.dim)
+        blocks = _fault_blocks(V, Sv, det_f)
+        base = [hh[0] for hh in _candidates(blocks, sol.dim, 1)]
+        if prev.size:
+            # rows already taken from this space: also try the part of each candidate
+            # orthogonal to them, alone and plus each taken row (so that a fault seen
+            # along one direction only can be seen by every row)
+            on = np.linalg.qr(prev.T)[0].T  # orthonormal rows spanning prev
+            perp = [b - on.T @ (on @ b) for b in base]
+            perp = [x / np.linalg.norm(x) for x in perp if np.linalg.norm(x) > 1e-8]
+            mixed = [x + p for x in perp for p in prev]
+            base = base + perp + [x / np.linalg.norm(x) for x in mixed
+                                  if np.linalg.norm(x) > 1e-8]
+        for h in base:
+            # well separated from the rows taken from the same space (nearly parallel
+            # rows would give a numerically degenerate filter)
+            if prev.size and np.linalg.svd(np.vstack([prev, h]), compute_uv=False)[-1] < 0.1:
+                continue
+            if max(np.linalg.norm(h @ W) / max(np.linalg.norm(W), 1e-300)
+                   for W in blocks) < 1e-3:
+                continue  # a row blind to every requested fault is of no use
             row = (sol.L, sol.c, np.tensordot(h, sol.betas, axes=1), h @ sol.deltas)
             cand = rows + [row]
             if _rational_rank(lambda lam, cand=cand: np.array(
