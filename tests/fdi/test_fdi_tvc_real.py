@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 from fdi_systems import decoupling_error, eval_sys
 
-from tvcfdi.fdi import efdisyn, fdimodset
+from tvcfdi.fdi import efdisyn, fdimodset, fdisspec, fditspec
 from tvcfdi.tvc import load_params, synthesis_model
 
 BOUND = 1e-12  # see the module docstring
@@ -59,6 +59,11 @@ def test_identity_bank_on_real_model(case, disturbance, orders):
     Qs, Rs, infos = efdisyn(m, np.eye(mf), poles=[-10], fd_freq=0)
     assert [i.order for i in infos] == orders
     assert all(np.array_equal(i.S, np.eye(mf, dtype=bool)[[k]]) for k, i in enumerate(infos))
+    # structure recomputed from the internal forms: strong at DC, weak everywhere
+    S0 = np.vstack([fdisspec(R, 0.0) for R in Rs]).astype(int)
+    np.testing.assert_array_equal(S0, np.eye(mf, dtype=int))
+    np.testing.assert_array_equal(np.vstack([fditspec(R) for R in Rs]).astype(int),
+                                  np.eye(mf, dtype=int))
     lams = _grid(m)
     for i in range(mf):
         dec = [m.faults[j] for j in range(mf) if j != i]
@@ -83,3 +88,21 @@ def test_case1_omega_m_residual_coefficients():
     assert ref > 0 and coefs["omega_m"].max() > 0
     for name in ("y_a", "i_q", "v_q"):
         assert coefs[name].max() <= BOUND * ref, name
+
+
+@pytest.mark.parametrize("case, row", [("case5", 3), ("case3", 0)])
+def test_fast_poles_never_give_a_wrong_filter(case, row):
+    """Order-3 rows with all poles at -1e5: the realisation cancels by (|p|/wc)^3 ~ 2e9
+    (docs/fdi.md), so the filter is either rejected by the internal check or, if
+    returned, decoupled to that check's 1e-7 on the wider frequency grid as well."""
+    from tvcfdi.fdi import FDISynthesisError
+
+    m = real_tvc(case)
+    mf = len(m.faults)
+    try:
+        Qs, _, _ = efdisyn(m, np.eye(mf)[[row]], poles=[-1e5], fd_freq=0)
+    except FDISynthesisError as exc:
+        assert "decoupling residual" in str(exc)
+        return
+    dec = [m.faults[j] for j in range(mf) if j != row]
+    assert decoupling_error(m, Qs[0], list(m.disturbances) + dec, _grid(m)) <= 1e-7
