@@ -206,3 +206,19 @@ def test_unknown_synthesis_option_is_rejected():
         efdsyn(m, pole=[-1.0])
     with pytest.raises(TypeError, match="unexpected synthesis option"):
         efdisyn(m, [[1, 1]], fdfreq=0.0)
+
+
+def test_joint_detection_failure_names_the_weakest_fault(monkeypatch):
+    """If no candidate combination passes, the error gives the reason (fault and numbers)
+    instead of a bare verdict. Forced here by candidates that see nothing."""
+    from tvcfdi.fdi import FDISynthesisError, efdsyn
+    from tvcfdi.fdi import synthesis as syn
+
+    m = fdimodset(varga_54(), controls=[0], faults=[0], faults_sen=[1])
+    efdsyn(m, sdeg=-3)  # feasible with the real candidates
+    monkeypatch.setattr(syn, "_candidates", lambda blocks, q, rdim: [np.zeros((rdim, q))])
+    with pytest.raises(FDISynthesisError,
+                       match=r"detectable alone .* no combination tried detects them jointly "
+                             r"\(best combination: fault '.+' has relative response 0 "
+                             r"\(needs >= 1e-3\)"):
+        efdsyn(m, sdeg=-3)
