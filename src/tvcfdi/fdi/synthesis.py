@@ -641,6 +641,7 @@ def _design(
         AQ, Bw, CQ, Dw = Aq, Bq, h @ Cq, h @ Dq
         tcond = float(np.linalg.cond(h))
         wref = (AQ, Bw, CQ.copy(), Dw)  # no pole-free form: the filter itself
+    Bw, Dw = _polish(AQ, Bw, CQ, Dw, M0, N0)
     # assemble Q and R (internal form over [f w aux]): R_x = w g_x (series with the
     # part of the plant not controllable from [u, dec])
     cols_in = pr.ifa + pr.iw + pr.iaux
@@ -672,6 +673,52 @@ def _design(
     mf = len(pr.ifa)
     ref = (wref, (P.A_uc, P.H, b_c[:, :mf] * sr[:mf], b_uc[:, :mf] * sr[:mf]))
     return (Aq_m, Bq_m, Cq_m, Dq_m), (Ar_m, Br_m, Cr_m, Dr_m), degs, h, tcond, ref
+
+
+def _polish(A, B, C, D, M0, N0, steps: int = 2):
+    """Least-squares projection of the rows ``w = C (sI - A)^{-1} B + D`` onto ``w S = 0``.
+
+    For fixed ``(A, C)`` the conditions ``w(s)(M0 - s N0) = 0`` are linear in
+    ``(B, D)`` (sufficient, and necessary when ``(A, C)`` is observable):
+    ``B M0 - A B N0 = 0``, ``D M0 - C B N0 = 0``, ``D N0 = 0``. The smallest correction
+    of ``(B, D)`` satisfying them is applied (residual in extended precision, as in
+    :func:`tvcfdi.lti.nullspace._refine_null`). A correction larger than ``1e-6``
+    relative would not be a polish (e.g. ``(A, C)`` not observable): then the rows are
+    returned unchanged.
+    """
+    n, r = B.shape
+    q, k = D.shape[0], M0.shape[1]
+    blocks = [np.hstack([np.kron(np.eye(q), M0.T), np.zeros((q * k, 0))]),
+              np.kron(np.eye(q), N0.T)]
+    if n:
+        top = np.hstack([np.kron(np.eye(n), M0.T) - np.kron(A, N0.T), np.zeros((n * k, q * r))])
+        mid = np.hstack([-np.kron(C, N0.T), blocks[0]])
+        bot = np.hstack([np.zeros((q * k, n * r)), blocks[1]])
+        T = np.vstack([top, mid, bot])
+    else:
+        T = np.vstack(blocks)
+    x0 = np.concatenate([B.ravel(), D.ravel()])
+    if T.size == 0 or not np.any(x0):
+        return B, D
+    # unknowns in units of their block norms (B and D differ by (|p|/wc)^eta for fast
+    # poles; an unweighted correction would move the small block relatively far)
+    nb, nd = np.linalg.norm(B), np.linalg.norm(D)
+    w = np.concatenate([np.full(n * r, nb if nb > 0 else 1.0),
+                        np.full(q * r, nd if nd > 0 else 1.0)])
+    T = T * w
+    x0 = x0 / w
+    u, sv, vt = np.linalg.svd(T, full_matrices=False)
+    keep = sv > sv[0] * max(T.shape) * np.finfo(float).eps
+    u, sv, vt = u[:, keep], sv[keep], vt[keep]
+    Tl = T.astype(np.longdouble)
+    x = x0.copy()
+    for _ in range(steps):
+        res = np.asarray(Tl @ x.astype(np.longdouble), dtype=float)
+        x = x - vt.T @ ((u.T @ res) / sv)
+    if np.linalg.norm(x - x0) > 1e-6 * np.linalg.norm(x0):
+        return B, D
+    x = x * w
+    return x[: n * r].reshape(n, r), x[n * r:].reshape(q, r)
 
 
 def _combo_ok(h, V, Sv, peak_fn, det_f, fd_gain_tol):
