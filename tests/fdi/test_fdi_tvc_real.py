@@ -9,7 +9,7 @@ scale (``wc ~ 74 rad/s``) the realisation ``c (sI - L)^{-1} beta + delta`` does 
 cancel, so the only error sources are the rounding of the equilibrated data and of
 the orthogonal steps (``tb01pd``, ``tb01id``) on at most 7 states, each of order
 ``eps`` times a modest factor. ``1e-12`` (about ``4500 eps``) is that budget; it is
-not a tuned value: the worst measured level is ``1.4e-13`` (case 3, row 0), and
+not a tuned value: the worst measured level is ``1.7e-13`` (case 3, row 0), and
 before the nullspace vectors were refined (``tvcfdi.lti.nullspace._refine_null``)
 the same quantity was ``2e-10`` (case 1), ``4e-6`` (case 3) and ``8e-11`` (case 5),
 so the test fails on that regression. The spurious gains of the decoupled fault
