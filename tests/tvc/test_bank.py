@@ -11,10 +11,9 @@ from tvcfdi.tvc import load_params
 from tvcfdi.tvc.bank import check_poles, design_bank
 
 FAULTS = ("omega_m", "y_a", "i_q")
-# Round-off level for this model: machine epsilon (2.2e-16) times the 1e8 spread of the entries
-# of the synthesis model (k_s ~ 3e7 against L_g ~ 8e-4), which bounds the accuracy of the
-# orthogonal reductions that produce the filters.
-ROUNDOFF = 2.2e-16 * 1e8
+# Round-off level of a decoupled residual on the co-simulated loop: machine epsilon per step,
+# accumulated over the 12 000 current-loop steps of a 0.6 s run.
+ROUNDOFF = np.finfo(float).eps * 12_000
 
 
 @pytest.fixture(scope="module")
