@@ -11,9 +11,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import tvcfdi.tvc.bank
 import tvcfdi.tvc.consistency
 import tvcfdi.tvc.model
 import tvcfdi.tvc.params
+import tvcfdi.tvc.table1
 from tvcfdi.tvc import CASES, SENSORS, dc_gains, structural_mode, synthesis_model
 
 
@@ -229,7 +231,8 @@ def test_identities_hold_across_parameter_space(params, R, L, k_s, k_e, L_a, eta
     assert g[2, 1] == pytest.approx(eta / p.L_g, rel=rel)
 
 
-@pytest.mark.parametrize("module", [tvcfdi.tvc.model, tvcfdi.tvc.params, tvcfdi.tvc.consistency])
+@pytest.mark.parametrize("module", [tvcfdi.tvc.model, tvcfdi.tvc.params, tvcfdi.tvc.consistency,
+                                    tvcfdi.tvc.table1, tvcfdi.tvc.bank])
 def test_docstring_examples_run(module):
     result = doctest.testmod(module)
     assert result.attempted > 0 and result.failed == 0

@@ -96,6 +96,14 @@ class CascadeController:
 
     ``saturate=False`` removes every limit, which makes the loop exactly linear (for the linear
     verification of residual generators).
+
+    Examples
+    --------
+    >>> from tvcfdi.tvc import load_params
+    >>> ctrl = CascadeController(tune_cascade(load_params()))
+    >>> v = ctrl.tick(stroke_ref=1e-3, y_a=0.0, omega_m=0.0, i_q=0.0)
+    >>> v > 0  # a positive stroke error asks for positive voltage
+    True
     """
 
     gains: CascadeGains

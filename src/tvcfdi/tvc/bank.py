@@ -34,6 +34,15 @@ def check_poles(poles: Sequence[complex]) -> list[complex]:
     ------
     ValueError
         Naming the offending pole and the rule.
+
+    Examples
+    --------
+    >>> check_poles([-5 + 3j, -5 - 3j])
+    [(-5+3j), (-5-3j)]
+    >>> check_poles([-1 + 2j])
+    Traceback (most recent call last):
+    ...
+    ValueError: pole -1+2j has no conjugate -1-2j in the list: the pole set must be self-conjugate
     """
     out = [complex(p) for p in poles]
     if not out:

@@ -93,6 +93,14 @@ def state_matrices(params: ParameterSet, *, disturbance: str = "motor",
     A : ndarray, shape (5, 5)
     b_u : ndarray, shape (5, 1)
     b_d : ndarray, shape (5, 1)
+
+    Examples
+    --------
+    >>> from tvcfdi.tvc import load_params
+    >>> p = load_params()
+    >>> A, b_u, b_d = state_matrices(p)
+    >>> float(A[4, 4]) == -p.motor.R_m / p.motor.L_m  # Eq. 8, sign corrected
+    True
     """
     if disturbance not in ("motor", "nozzle"):
         raise ValueError(f"disturbance = {disturbance!r}: choose 'motor' or 'nozzle'")
@@ -126,7 +134,27 @@ def state_matrices(params: ParameterSet, *, disturbance: str = "motor",
 
 def output_rows(params: ParameterSet, outputs: Sequence[str], *,
                 stroke_unit: str = "m") -> np.ndarray:
-    """Rows of C for the named outputs (Eq. 17 and Eq. 29)."""
+    """Rows of C for the named outputs (Eq. 17 and Eq. 29).
+
+    Parameters
+    ----------
+    params
+        Parameter set.
+    outputs
+        Output names, a subset of :data:`SENSORS`.
+    stroke_unit
+        ``"m"`` or ``"mm"`` for ``y_a``.
+
+    Returns
+    -------
+    ndarray, shape (len(outputs), 5)
+
+    Examples
+    --------
+    >>> from tvcfdi.tvc import load_params
+    >>> output_rows(load_params(), ["theta_m", "i_q"]).tolist()
+    [[0.0, 0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0, 1.0]]
+    """
     L_g, L_a = params.L_g, params.nozzle.L_a
     k_s, c_s = params.compliance.k_s, params.compliance.c_s
     scale = STROKE_UNITS[stroke_unit]
@@ -232,6 +260,13 @@ def structural_mode(params: ParameterSet) -> dict[str, float]:
     Returns ``{"structural": w_s, "rigid": w_r, "two_mass_estimate": w_est}``. ``w_est`` is the
     textbook two-mass estimate ``sqrt(k_s (L_a^2/J_G + L_g^2/(eta J_a)) + k_e/J_G)``; the exact
     values come from the undamped mechanical matrices of Eq. 16.
+
+    Examples
+    --------
+    >>> from tvcfdi.tvc import load_params
+    >>> modes = structural_mode(load_params())
+    >>> round(modes["structural"] / (2 * 3.141592653589793), 1)  # Hz
+    67.9
     """
     n, L_g, J_a = params.nozzle, params.L_g, params.J_a
     eta, k_s = params.transmission.eta_direct, params.compliance.k_s
@@ -244,6 +279,13 @@ def structural_mode(params: ParameterSet) -> dict[str, float]:
 
 
 def dc_gains(sys: ct.StateSpace) -> np.ndarray:
-    """Static gains ``D - C A^{-1} B``, solved rather than inverted; ``A`` must be nonsingular."""
+    """Static gains ``D - C A^{-1} B``, solved rather than inverted; ``A`` must be nonsingular.
+
+    Examples
+    --------
+    >>> from tvcfdi.tvc import load_params, synthesis_model
+    >>> float(dc_gains(synthesis_model(load_params(), outputs=["i_q"]))[0, 0])  # 1 / R_m
+    2.0
+    """
     A, B, C, D = (np.asarray(m) for m in (sys.A, sys.B, sys.C, sys.D))
     return D - C @ np.linalg.solve(A, B)

@@ -231,12 +231,26 @@ class ParameterSet(_Group):
         return self.motor.J_r + self.transmission.J_screw + self.nonlinear.rod_mass * self.L_g**2
 
     def content_hash(self) -> str:
-        """SHA-256 of the values (not the sources), so filters can check their parameters."""
+        """SHA-256 of the values (not the sources), so filters can check their parameters.
+
+        Examples
+        --------
+        >>> from tvcfdi.tvc import load_params
+        >>> load_params().content_hash() == load_params("callisto_class").content_hash()
+        True
+        """
         blob = json.dumps(self.model_dump(exclude={"sources"}), sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()
 
     def entries(self) -> list[tuple[str, float, str, str]]:
-        """Every quantity as ``(dotted name, value, SI unit, source)``, in schema order."""
+        """Every quantity as ``(dotted name, value, SI unit, source)``, in schema order.
+
+        Examples
+        --------
+        >>> from tvcfdi.tvc import load_params
+        >>> load_params().entries()[0]
+        ('motor.R_m', 0.5, 'ohm', 'engineering estimate (PD sec. 3)')
+        """
         rows = []
         for path, field, value in _walk_values(type(self), self):
             rows.append((path, value, _unit_of(field, path), self.sources.get(path, "")))
@@ -362,6 +376,19 @@ def parse_params(data: dict[str, Any], source: str = "<dict>") -> ParameterSet:
     ------
     tvcfdi.errors.InputError
         Naming ``source``, each bad field, its value and the rule it breaks.
+
+    Examples
+    --------
+    >>> import tomllib
+    >>> from importlib import resources
+    >>> text = (resources.files("tvcfdi.tvc") / "data" / "callisto_class.toml").read_text()
+    >>> data = tomllib.loads(text)
+    >>> data["motor"]["R_m"]["value"] = -0.5
+    >>> try:
+    ...     parse_params(data, "edited.toml")
+    ... except InputError as error:
+    ...     print(error)
+    Invalid parameter file 'edited.toml': field 'motor.R_m' = -0.5: must be greater than 0.
     """
     sources: dict[str, str] = {}
     problems: list[Problem] = []
@@ -414,7 +441,13 @@ def load_params(path: str | Path | None = None) -> ParameterSet:
 
 
 def shipped_sets() -> list[str]:
-    """Names of the parameter sets shipped with the package."""
+    """Names of the parameter sets shipped with the package.
+
+    Examples
+    --------
+    >>> shipped_sets()
+    ['callisto_class', 'vega_p80_class']
+    """
     folder = resources.files("tvcfdi.tvc") / "data"
     return sorted(p.name.removesuffix(".toml") for p in folder.iterdir()
                   if p.name.endswith(".toml"))

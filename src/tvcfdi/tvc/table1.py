@@ -151,7 +151,15 @@ def analyze_case(params: ParameterSet, case: str, *, disturbance: str = "motor",
 
 def analyze(params: ParameterSet, *, disturbance: str = "motor",
             back_emf: bool = False) -> dict:
-    """All five cases, in the JSON layout documented in the README."""
+    """All five cases, in the JSON layout documented in the README.
+
+    Examples
+    --------
+    >>> from tvcfdi.tvc import load_params
+    >>> result = analyze(load_params())
+    >>> [c["isolability"] for c in result["cases"]]
+    ['strong', 'weak', 'strong', 'weak', 'strong']
+    """
     cases = [analyze_case(params, c, disturbance=disturbance, back_emf=back_emf).to_json()
              for c in CASES]
     return {"params": params.name, "params_hash": params.content_hash(),
@@ -192,7 +200,15 @@ def _why_not_isolable(fault: str, row: CaseAnalysis) -> str:
 
 
 def explain_disagreements(row: CaseAnalysis) -> list[str]:
-    """Compare a computed row with the paper's entries; one line of physics per difference."""
+    """Compare a computed row with the paper's entries; one line of physics per difference.
+
+    Examples
+    --------
+    >>> from tvcfdi.tvc import load_params
+    >>> row = analyze_case(load_params(), "case2")
+    >>> [line.split(":")[0] for line in explain_disagreements(row)]
+    ['strong detectability', 'isolability']
+    """
     lines = []
     paper = row.paper
     if not paper:
