@@ -5,7 +5,6 @@ from __future__ import annotations
 import doctest
 import importlib
 import math
-import time
 
 import control as ct
 import numpy as np
@@ -13,20 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-
-def _import_evaluation():
-    # tvcfdi/fdi/__init__.py is edited concurrently by another engineer; retry briefly.
-    for attempt in range(5):
-        try:
-            return importlib.import_module("tvcfdi.fdi.evaluation")
-        except ImportError:
-            if attempt == 4:
-                raise
-            time.sleep(1.0)
-    raise AssertionError("unreachable")
-
-
-ev = _import_evaluation()
+ev = importlib.import_module("tvcfdi.fdi.evaluation")
 ResidualGenerator = ev.ResidualGenerator
 DecisionLogic = ev.DecisionLogic
 
@@ -712,3 +698,12 @@ def test_module_is_generic():
         elif isinstance(node, ast.ImportFrom):
             imported.add(("." * node.level) + (node.module or ""))
     assert not any(m.startswith(("tvcfdi", ".")) for m in imported), imported
+
+
+@pytest.mark.parametrize("dt", [None, True])
+def test_unspecified_timebase_with_states_is_rejected(dt):
+    sys = ct.ss([[-0.5]], [[1.0]], [[1.0]], [[0.0]], dt=dt)
+    with pytest.raises(ValueError, match="definite timebase"):
+        ev.discretize(sys, 0.01)
+    with pytest.raises(ValueError, match="definite timebase"):
+        ev.ResidualGenerator(sys, 0.01, n_y=1)

@@ -433,7 +433,11 @@ def filter_show(
 
     p = load_params(params) if params is not None else None
     bank = load_bank(file, params=p)
-    _print_bank(_console(), bank, bank.params_name)
+    out = _console()
+    _print_bank(out, bank, bank.params_name)
+    if p is None:
+        out.print(f"[yellow]note:[/] designed for parameters '{bank.params_name}' (hash "
+                  f"{bank.params_hash[:12]}); not checked: give --params to check them")
 
 
 def _show_pole(z: complex) -> str:

@@ -145,3 +145,24 @@ def test_conjugate_pair_is_accepted():
 def test_rate_too_low_for_the_poles(params):
     with pytest.raises(ValueError, match="twice the fastest filter pole"):
         design_bank(params, "case1", poles=[-10.0], rate=2.0)  # needs 2 x 1.59 Hz
+
+
+def test_residuals_read_measured_minus_estimated(bank):
+    # sign and scale: a +1 bias on its own sensor gives a residual of +1 at DC
+    for r, sensor in zip(bank.residuals, FAULTS, strict=True):
+        assert r.sys.dcgain()[0, bank.inputs.index(sensor)] == pytest.approx(1.0, rel=1e-9)
+
+
+def test_readme_shows_what_synthesize_prints(tmp_path):
+    from pathlib import Path
+
+    from typer.testing import CliRunner
+
+    from tvcfdi.cli import app
+
+    readme = (Path(__file__).parents[2] / "README.md").read_text()
+    start = readme.index("prints, for the default parameters:\n\n```\n")
+    block = readme[start:].split("```")[1].strip().splitlines()
+    result = CliRunner().invoke(app, ["synthesize", "--out", str(tmp_path / "f.json")])
+    printed = [line for line in result.output.splitlines() if line.strip()]
+    assert [b.strip() for b in block] == [p.strip() for p in printed[1:1 + len(block)]]

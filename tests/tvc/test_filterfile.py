@@ -104,9 +104,9 @@ def test_file_layout(good, bank, params):
 
 def test_complex_poles_are_pairs(tmp_path, params):
     osc = ct.ss([[0.0, 1.0], [-400.0, -4.0]], np.ones((2, 5)), [[1.0, 0.0]], np.zeros((1, 5)))
-    bank = FilterBank.from_filters([osc], names=["r"], case="case2", params=params,
+    bank = FilterBank.from_filters([osc], names=["r"], case="case1", params=params,
                                    sample_time=DT, inputs=INPUTS, controls=["v_q"],
-                                   faults=["f"], structure_matrix=[[1]])
+                                   faults=FAULTS, structure_matrix=[[1, 1, 1]])
     data = json.loads(save_bank(bank, tmp_path / "c.json").read_text())
     poles = sorted(data["residuals"][0]["poles"])
     assert poles[0][0] == pytest.approx(-2.0) and poles[0][1] == pytest.approx(-math.sqrt(396))
@@ -257,6 +257,11 @@ BAD = [
     ("inputs_duplicate", _set(("inputs", 4)), "theta_m", "inputs[4]", "unique"),
     ("hash_form", _set(("params_hash",)), "abc", "'params_hash'", "64 lower-case hex"),
     ("unknown_case", _set(("case",)), "case9", "'case'", "Table 1 cases"),
+    ("other_case", _set(("case",)), "case2", "'inputs'", "case2 filters take"),
+    ("renamed_input", _set(("inputs", 0)), "foo", "'inputs'", "case1 filters take"),
+    ("renamed_fault", _set(("faults", 0)), "f_speed", "'faults'", "case1 monitors"),
+    ("claimed_structure", _set(("structure_matrix",)), [[1, 1, 1]] * 3, "'structure_matrix'",
+     "the signature the filters produce"),
     ("empty_residuals", _set(("residuals",)), [], "'residuals'", "non-empty"),
     ("poles_requested", _set(("poles_requested",)), [[1.0, 0.0]], "poles_requested[0]",
      "negative real part"),

@@ -144,6 +144,11 @@ def _split_system(
     if isinstance(obj, ct.StateSpace):
         A, B, C, D = (np.asarray(m, dtype=float) for m in (obj.A, obj.B, obj.C, obj.D))
         dt = obj.dt
+        if (dt is None or dt is True) and A.shape[0] > 0:
+            # python-control's "unspecified" timebase: with states, continuous and discrete
+            # readings give different filters, so guessing would be a silent wrong result
+            raise _invalid(f"{name}.dt", dt, "a filter with states needs a definite timebase: "
+                           "dt = 0 (continuous) or its sample time (discrete)")
     elif isinstance(obj, ct.TransferFunction):
         return _split_system(ct.ss(obj), name)
     elif isinstance(obj, (tuple, list)) and len(obj) == 4:

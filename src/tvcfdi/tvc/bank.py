@@ -63,6 +63,18 @@ def check_poles(poles: Sequence[complex]) -> list[complex]:
     return out
 
 
+def _measured_minus_estimated(q: ct.StateSpace, inputs: list[str], sensors: Sequence[str],
+                              row: np.ndarray) -> ct.StateSpace:
+    """Fix the sign the nullspace leaves free: a positive bias on the monitored sensor with the
+    largest DC gain drives the residual positive, as in r = measured - estimated."""
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (q.A, q.B, q.C, q.D))
+    dc = D - (C @ np.linalg.solve(A, B) if A.size else 0.0)
+    gains = [dc[0, inputs.index(sensor)] if flag else 0.0
+             for sensor, flag in zip(sensors, row, strict=True)]
+    sign = -1.0 if gains[int(np.argmax(np.abs(gains)))] < 0 else 1.0
+    return ct.ss(A, B, sign * C, sign * D)
+
+
 def _show(p: complex) -> str:
     return f"{p.real:g}" if p.imag == 0 else f"{p.real:g}{p.imag:+g}j"
 
@@ -143,16 +155,21 @@ def design_bank(
                 f"the specification is not achievable for {case}: rows {infeasible} of "
                 f"{structure.tolist()} have no residual generator ({error}); run "
                 "'tvcfdi analyze' to see the achievable signatures") from None
+        fastest = max(abs(p) for p in poles)
         raise NumericalSynthesisError(
             f"{case}: every row of {structure.tolist()} is achievable, but the numerical "
-            f"synthesis failed: {error}") from None
+            f"synthesis failed: {error}. Poles far from the plant's own frequencies cost "
+            f"accuracy like (|p|/w)^order (the fastest requested is {fastest:g} rad/s): try "
+            "slower poles") from None
     names = [f"r_{spec.faults[int(np.argmax(row))]}" if row.sum() == 1 else f"r{i + 1}"
              for i, row in enumerate(structure)]
-    filters = [ct.ss(q.sys.A, q.sys.B, q.sys.C, q.sys.D) for q in Qs]
+    inputs = [*spec.outputs, "v_q"]
+    filters = [_measured_minus_estimated(q.sys, inputs, spec.faults, row)
+               for q, row in zip(Qs, structure, strict=True)]
     achieved = np.vstack([np.asarray(info.S, dtype=int) for info in infos])
     return FilterBank.from_filters(
         filters, names=names, case=case, params=params, sample_time=1.0 / rate,
-        inputs=[*spec.outputs, "v_q"], controls=["v_q"], faults=faults,
+        inputs=inputs, controls=["v_q"], faults=faults,
         structure_matrix=achieved, method=method,
         poles_requested=poles,
     )

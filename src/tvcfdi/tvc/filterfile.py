@@ -175,19 +175,16 @@ class FilterBank:
 
     Examples
     --------
-    >>> import control as ct
-    >>> from tvcfdi.tvc.params import load_params
-    >>> L, R = 1e-3, 0.5                                 # r = i - v / (L s + R)
-    >>> q = ct.ss([[-R / L]], [[0.0, 1 / L]], [[-1.0]], [[1.0, 0.0]])
-    >>> bank = FilterBank.from_filters([q], names=["r_i"], case="case1", params=load_params(),
-    ...                                sample_time=1e-4, inputs=["i_q", "v_q"],
-    ...                                controls=["v_q"], faults=["f_i_q"],
-    ...                                structure_matrix=[[1]])
-    >>> bank.n_y, bank.n_u, bank.residuals[0].order, bank.residuals[0].sysd.dt
-    (1, 1, 1, 0.0001)
+    >>> from tvcfdi.tvc import design_bank, load_params
+    >>> p = load_params()
+    >>> bank = design_bank(p, "case1")
+    >>> bank.n_y, bank.n_u, [r.order for r in bank.residuals]
+    (4, 1, [1, 0, 1])
     >>> gen = bank.generator()
-    >>> r = gen.run(np.full((3, 1), 2.0), np.full((3, 1), 1.0))   # i = v / R: no residual
-    >>> bool(abs(r).max() < 1e-12)
+    >>> # consistent signals at rest: theta_m = 1, y_a = L_g, i_q = v_q / R_m
+    >>> Y = np.tile([1.0, 0.0, p.L_g, 2.0], (3, 1))
+    >>> r = gen.run(Y, np.full((3, 1), 2.0 * p.motor.R_m))
+    >>> bool(abs(r).max() < 1e-9)   # zero to round-off, from the first sample
     True
     """
 
@@ -337,13 +334,11 @@ class FilterBank:
         --------
         >>> import control as ct
         >>> from tvcfdi.tvc.params import load_params
-        >>> bank = FilterBank.from_filters(
-        ...     [ct.ss([[-10.0]], [[1.0, 0.0]], [[1.0]], [[0.0, -1.0]])], names=["r"],
-        ...     case="case1", params=load_params(), sample_time=1e-3, inputs=["y", "u"],
-        ...     controls=["u"], faults=["f_y"], structure_matrix=[[1]])
+        >>> from tvcfdi.tvc import design_bank
+        >>> bank = design_bank(load_params(), "case1")
         >>> gen = bank.generator()
         >>> gen.n_y, gen.n_u, gen.dt, gen.residual_names
-        (1, 1, 0.001, ('r',))
+        (4, 1, 5e-05, ('r_omega_m', 'r_y_a', 'r_i_q'))
         """
         return ResidualGenerator([r.sysd for r in self.residuals], dt=self.sample_time,
                                  n_y=self.n_y, method=self.discretization,
@@ -394,10 +389,57 @@ def _make_filter(name: str, A: Any, B: Any, C: Any, D: Any, Ad: Any, Bd: Any, Cd
 # --------------------------------------------------------------------------- rules
 
 
+# A filter entry below this fraction of its residual's largest fault response is round-off
+# (the synthesis refines its null vectors to ~1e-16; see docs/fdi.md).
+STRUCTURE_ZERO = 1e-9
+
+
 def _case_problems(case: object) -> list[Problem]:
     if isinstance(case, str) and case and case not in CASES:
         return [Problem("case", case, f"must be one of the Table 1 cases {list(CASES)}")]
     return []
+
+
+def _content_problems(case: str, inputs: Sequence[str], controls: Sequence[str],
+                      faults: Sequence[str], structure: np.ndarray,
+                      systems: Sequence[ct.StateSpace]) -> list[Problem]:
+    """The bank must fit its case: its inputs, its faults, and a structure matrix that the
+    filters themselves produce (a file edited to claim another signature is rejected)."""
+    if case not in CASES:
+        return []
+    spec = CASES[case]
+    want_inputs = [*spec.outputs, "v_q"]
+    want_faults = [f"f_{f}" for f in spec.faults]
+    problems = []
+    if list(inputs) != want_inputs:
+        problems.append(Problem("inputs", list(inputs), f"{case} filters take {want_inputs}"))
+    if list(controls) != ["v_q"]:
+        problems.append(Problem("controls", list(controls), f"{case} filters take ['v_q']"))
+    if list(faults) != want_faults:
+        problems.append(Problem("faults", list(faults), f"{case} monitors {want_faults}"))
+    if problems or structure.shape[1] != len(want_faults):
+        return problems
+    # A sensor fault f_x adds to input x, so residual i sees it through its own transfer from
+    # x: the structure matrix can be read off the filters (weakly: nonzero anywhere).
+    columns = [list(inputs).index(f[2:]) for f in want_faults]
+    rows = []
+    for sys in systems:
+        A, B, C, D = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
+        gains = np.zeros((D.shape[0], len(columns)))
+        for w in (0.0, *np.logspace(-2, 5, 8)):
+            if A.shape[0]:
+                H = C @ np.linalg.solve(1j * w * np.eye(A.shape[0]) - A, B[:, columns])
+            else:
+                H = np.zeros_like(D[:, columns])
+            gains = np.maximum(gains, np.abs(H + D[:, columns]))
+        scale = gains.max(axis=1, keepdims=True)
+        rows.append(gains > STRUCTURE_ZERO * np.where(scale > 0, scale, 1.0))
+    produced = np.vstack(rows)
+    if produced.shape == structure.shape and not np.array_equal(produced, structure):
+        problems.append(Problem("structure_matrix", np.asarray(structure, dtype=int).tolist(),
+                                "must be the signature the filters produce, "
+                                f"{produced.astype(int).tolist()}"))
+    return problems
 
 
 def _bank_problems(bank: FilterBank) -> list[Problem]:
@@ -409,6 +451,15 @@ def _bank_problems(bank: FilterBank) -> list[Problem]:
         if not isinstance(v, str) or not v:
             add(Problem(key, v, "must be a non-empty string"))
     problems += _case_problems(bank.case)
+    try:
+        S = np.asarray(bank.structure_matrix, dtype=bool)
+        systems = [r.sys for r in bank.residuals]
+    except (TypeError, ValueError, AttributeError):
+        pass  # malformed parts are reported by the checks below
+    else:
+        if S.ndim == 2:
+            problems += _content_problems(bank.case, bank.inputs, bank.controls, bank.faults,
+                                          S, systems)
     if not isinstance(bank.params_hash, str) or not _HASH.match(bank.params_hash):
         add(Problem("params_hash", bank.params_hash,
                     "must be 64 lower-case hex digits (ParameterSet.content_hash())"))
@@ -610,10 +661,8 @@ def save_bank(bank: FilterBank, path: str | os.PathLike[str]) -> Path:
     --------
     >>> import tempfile, control as ct
     >>> from tvcfdi.tvc.params import load_params
-    >>> bank = FilterBank.from_filters(
-    ...     [ct.ss([[-10.0]], [[1.0, 0.0]], [[1.0]], [[0.0, -1.0]])], names=["r"],
-    ...     case="case1", params=load_params(), sample_time=1e-3, inputs=["y", "u"],
-    ...     controls=["u"], faults=["f_y"], structure_matrix=[[1]])
+    >>> from tvcfdi.tvc import design_bank
+    >>> bank = design_bank(load_params(), "case1")
     >>> with tempfile.TemporaryDirectory() as d:
     ...     out = save_bank(bank, Path(d) / "bank.json")
     ...     text = out.read_text()
@@ -796,10 +845,8 @@ def load_bank(path: str | os.PathLike[str], params: ParameterSet | None = None) 
     --------
     >>> import json, tempfile, control as ct
     >>> from tvcfdi.tvc.params import load_params
-    >>> bank = FilterBank.from_filters(
-    ...     [ct.ss([[-10.0]], [[1.0, 0.0]], [[1.0]], [[0.0, -1.0]])], names=["r"],
-    ...     case="case1", params=load_params(), sample_time=1e-3, inputs=["y", "u"],
-    ...     controls=["u"], faults=["f_y"], structure_matrix=[[1]])
+    >>> from tvcfdi.tvc import design_bank
+    >>> bank = design_bank(load_params(), "case1")
     >>> with tempfile.TemporaryDirectory() as d:
     ...     f = save_bank(bank, Path(d) / "bank.json")
     ...     back = load_bank(f, params=load_params())
@@ -922,6 +969,11 @@ def load_bank(path: str | os.PathLike[str], params: ParameterSet | None = None) 
 
     residuals = tuple(_make_filter(name, *(mats[k] for k in _MATRICES), float(dt), inputs)
                       for name, mats in good)
+    content = _content_problems(data["case"], inputs, data["controls"], data["faults"],
+                                np.array(data["structure_matrix"], dtype=bool),
+                                [r.sys for r in residuals])
+    if content:
+        raise fail(content)
     try:
         return FilterBank(
             case=data["case"], params_name=data["params_name"], params_hash=h,
