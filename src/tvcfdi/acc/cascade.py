@@ -29,7 +29,14 @@ from tvcfdi.tvc.params import ParameterSet
 
 @dataclass(frozen=True)
 class CascadeGains:
-    """Gains and rates of the three loops (SI: V/A, A/(rad/s), (rad/s)/m; rates in Hz)."""
+    """Gains and rates of the three loops (SI: V/A, A/(rad/s), (rad/s)/m; rates in Hz).
+
+    Examples
+    --------
+    >>> from tvcfdi.tvc import load_params
+    >>> tune_cascade(load_params()).divisors()  # current ticks per speed / position sample
+    (10, 20)
+    """
 
     current_kp: float
     current_ki: float

@@ -35,6 +35,13 @@ class LinearRun:
 
     ``y`` holds the *measured* outputs (faults included), in ``output_names`` order; ``u`` the
     voltage ``v_q``; ``r`` the co-simulated residuals (or ``None`` without filters).
+
+    Examples
+    --------
+    >>> from tvcfdi.tvc import load_params
+    >>> run = simulate_linear(load_params(), 0.01, faults={"y_a": 1e-4})
+    >>> run.fault_names, run.y.shape
+    (('y_a',), (200, 4))
     """
 
     t: np.ndarray

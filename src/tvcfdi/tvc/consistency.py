@@ -23,7 +23,14 @@ INERTIA_RATIO_RANGE = (0.1, 10.0)
 
 @dataclass(frozen=True)
 class Budget:
-    """One budget: ``need`` must not exceed ``have`` (both in ``unit``)."""
+    """One budget: ``need`` must not exceed ``have`` (both in ``unit``).
+
+    Examples
+    --------
+    >>> b = Budget("bus voltage", need=75.4, have=270.0, unit="V", rule="...")
+    >>> b.ok, round(b.margin, 2)
+    (True, 3.58)
+    """
 
     name: str
     need: float

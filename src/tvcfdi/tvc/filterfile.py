@@ -115,6 +115,13 @@ class ResidualFilter:
         Continuous-time filter (``dt = 0``), inputs ``z = [y; u]``, p >= 1 outputs.
     sysd : control.StateSpace
         The discrete filter, ``dt`` = the bank's sample time.
+
+    Examples
+    --------
+    >>> from tvcfdi.tvc import design_bank, load_params
+    >>> r = design_bank(load_params(), "case1").residuals[0]
+    >>> r.name, r.order, r.poles.real.tolist()
+    ('r_omega_m', 1, [-10.0])
     """
 
     name: str

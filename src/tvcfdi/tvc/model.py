@@ -36,7 +36,13 @@ STROKE_UNITS = {"m": 1.0, "mm": 1.0e3}
 
 @dataclass(frozen=True)
 class Case:
-    """A measurement and fault configuration of the paper's Table 1."""
+    """A measurement and fault configuration of the paper's Table 1.
+
+    Examples
+    --------
+    >>> CASES["case2"].outputs
+    ('omega_m', 'y_a', 'i_q')
+    """
 
     name: str
     outputs: tuple[str, ...]

@@ -56,7 +56,15 @@ PROPERTIES = ("complete_detectability", "strong_detectability", "isolability")
 
 @dataclass
 class CaseAnalysis:
-    """Computed Table 1 row for one case (see the module docstring for the definitions)."""
+    """Computed Table 1 row for one case (see the module docstring for the definitions).
+
+    Examples
+    --------
+    >>> from tvcfdi.tvc import load_params
+    >>> row = analyze_case(load_params(), "case4")
+    >>> row.isolability, [f for f, v in row.per_fault.items() if v["isolable"]]
+    ('weak', ['i_q'])
+    """
 
     name: str
     outputs: list[str]
