@@ -16,7 +16,7 @@ import numpy as np
 
 from tvcfdi.fdi import FDISynthesisError, efdisyn, fdichkspec, fdimodset
 from tvcfdi.tvc.filterfile import FilterBank
-from tvcfdi.tvc.model import CASES, synthesis_model
+from tvcfdi.tvc.model import CASES, dc_gains, synthesis_model
 from tvcfdi.tvc.params import ParameterSet
 
 DEFAULT_POLES = (-10.0,)
@@ -68,7 +68,7 @@ def _measured_minus_estimated(q: ct.StateSpace, inputs: list[str], sensors: Sequ
     """Fix the sign the nullspace leaves free: a positive bias on the monitored sensor with the
     largest DC gain drives the residual positive, as in r = measured - estimated."""
     A, B, C, D = (np.asarray(m, dtype=float) for m in (q.A, q.B, q.C, q.D))
-    dc = D - (C @ np.linalg.solve(A, B) if A.size else 0.0)
+    dc = dc_gains(q)
     gains = [dc[0, inputs.index(sensor)] if flag else 0.0
              for sensor, flag in zip(sensors, row, strict=True)]
     sign = -1.0 if gains[int(np.argmax(np.abs(gains)))] < 0 else 1.0
