@@ -125,7 +125,43 @@ def test_cli_simulate_writes_a_netcdf_the_summary_and_a_record(tmp_path, params,
     assert "fault in sensor y_a" in evaluated.output
 
 
+def _summary_rows(output):
+    rows = {}
+    for line in output.splitlines():
+        cells = [c.strip() for c in line.strip("│┃ ").split("│")]
+        if len(cells) == 5 and cells[0].startswith("r_"):
+            rows[cells[0]] = cells
+    return rows
+
+
+def test_cli_default_bank_sees_a_1_mm_stroke_bias_and_nothing_without_it(tmp_path):
+    # the command, without --filters: the default bank (case 1 with back-EMF, data
+    # thresholds calibrated on a fault-free run with another noise realisation)
+    import xarray as xr
+
+    out = tmp_path / "run.nc"
+    result = runner.invoke(app, ["simulate", "--scenario", "paper-reference", "--fault",
+                                 "y_a:bias:1e-3@5", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    rows = _summary_rows(result.output)
+    assert set(rows) == {"r_omega_m", "r_y_a", "r_i_q"}, result.output
+    assert float(rows["r_y_a"][3]) > 1 and 5.0 <= float(rows["r_y_a"][4]) <= 5.01
+    for name in ("r_omega_m", "r_i_q"):
+        assert float(rows[name][3]) < 1 and rows[name][4] == "-", result.output
+    assert "fault in sensor y_a" in result.output
+    with xr.open_dataset(out) as ds:
+        assert ds["alarm_r_y_a"].values.any()
+        assert not ds["alarm_r_omega_m"].values.any() and not ds["alarm_r_i_q"].values.any()
+
+    nominal = runner.invoke(app, ["simulate", "--scenario", "paper-reference", "--seed", "3"])
+    assert nominal.exit_code == 0, nominal.output
+    assert "no fault detected" in nominal.output
+    assert all(float(r[3]) < 1 for r in _summary_rows(nominal.output).values())
+
+
 @pytest.mark.parametrize("args, expect", [
+    (("--thresholds", "tight"), "must be 'data' or 'range'"),
+    (("--no-fdi", "--filters", "bank.json"), "cannot be combined with --no-fdi"),
     (("--fault", "y_a:bias:1e-3@30"), "is not inside the run"),
     (("--fault", "y_a:wobble:1@1"), "unknown fault kind"),
     (("--scenario", "hover"), "neither a built-in scenario"),

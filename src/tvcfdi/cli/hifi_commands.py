@@ -26,7 +26,14 @@ def simulate_cmd(
     params: ParamsOption = None,
     filters: Annotated[Path | None, typer.Option(
         help="Filter file whose bank and decision logic run online (tvcfdi synthesize; for "
-             "this plant design it with --back-emf).")] = None,
+             "this plant design it with --back-emf).",
+        show_default="the case-1 bank with back-EMF, see --thresholds")] = None,
+    thresholds: Annotated[str, typer.Option(
+        help="Thresholds of the default bank (no --filters): 'data', twice the peaks of a "
+             "fault-free paper-reference run of these parameters; 'range', 5 % of each "
+             "sensor's operating range (the paper's policy).")] = "data",
+    fdi: Annotated[bool, typer.Option(
+        "--fdi/--no-fdi", help="Run the online FDI bank.")] = True,
     fault: Annotated[list[str] | None, typer.Option(
         "--fault", help="Sensor fault SENSOR:KIND:SIZE@TIME (kinds bias, drift, gain, stuck, "
                         "noise, dropout; SI units; seconds), e.g. y_a:bias:1e-3@5; "
@@ -55,6 +62,10 @@ def simulate_cmd(
         raise option_error("--duration", duration, "must be a positive number of seconds")
     if decimation < 1:
         raise option_error("--decimation", decimation, "must be an integer >= 1")
+    if thresholds not in ("data", "range"):
+        raise option_error("--thresholds", thresholds, "must be 'data' or 'range'")
+    if filters is not None and not fdi:
+        raise option_error("--filters", str(filters), "cannot be combined with --no-fdi")
     for option, path, suffixes in (("--out", out_file, OUT_SUFFIXES),
                                    ("--record", record, RECORD_SUFFIXES),
                                    ("--plot", plot, (".png", ".pdf", ".svg"))):
@@ -83,6 +94,13 @@ def simulate_cmd(
         from tvcfdi.tvc.filterfile import load_bank
 
         bank = load_bank(filters, params=p)
+    elif fdi:
+        from tvcfdi.sim.calibration import default_bank
+
+        what = ("calibrating its thresholds on a fault-free paper-reference run"
+                if thresholds == "data" else "setting its thresholds from the operating ranges")
+        with console(stderr=True).status(f"designing the case-1 bank with back-EMF and {what}"):
+            bank = default_bank(p, thresholds=thresholds)
     from tvcfdi.sim.highfidelity import SimulationOptions, simulate
 
     started = time.perf_counter()
@@ -100,6 +118,12 @@ def simulate_cmd(
               f"{escape(run_scenario.name)}, {length:g} s at {p.controller.current_rate:g} Hz "
               f"in {elapsed:.2f} s; faults: {escape(fault_text)}", soft_wrap=True)
     if bank is not None:
+        if filters is None:
+            policy = bank.decision.policy
+            how = policy.note if policy.kind == "data" else (
+                f"{policy.fraction:g} of each sensor's operating range")
+            out.print(f"online FDI: the case-1 bank with back-EMF; thresholds {escape(how)}, "
+                      f"persistence {bank.decision.persistence}", soft_wrap=True)
         if not (bank.design is not None and bank.design.back_emf):
             out.print("[yellow]note:[/] the bank was designed without back-EMF (Eq. 8), which "
                       "this plant has: residuals that use i_q see k_t omega_m / R_m as a fault "
