@@ -296,3 +296,37 @@ def test_nullspace_routes_agree(seed):
         assert [i.order for i in infos] == least.tolist()
         for R, row in zip(Rs, S, strict=True):
             np.testing.assert_array_equal(fditspec(R).astype(int)[0], row)
+
+
+def test_regression_seed_85583_staircase_rank_decision():
+    """The stored hypothesis example of ``test_random_plants`` (seed 85583), made explicit.
+
+    Three states, outputs ``y = C x``, one actuator fault ``f_u`` and a sensor fault on
+    every output. Row ``[0 1 1 0]`` decouples ``f_u`` and ``f_y[2]``: the one residual is
+    ``[g2, -g1, 0] / d`` with ``g1``, ``g2`` the numerators (degree <= 2) of the first two
+    outputs' response to ``f_u``, so its degree is at most 2; ``ab08nd`` says 2. A
+    staircase rank decision made on a sub-block (see ``tvcfdi.lti.pencil._staircase``)
+    gave degree 4.
+    """
+    A = np.array([[-3.497422969997324, 0.9829458599994969, 0.24526705609838637],
+                  [-0.2450465961691872, -3.515507623400379, 0.7832089027355432],
+                  [1.1670470690186705, 0.46588055907801346, -1.7449222026602658]])
+    b = np.array([[-0.0011760615797845], [1.004737693115662], [0.580287027749358]])
+    C = np.array([[0.03426296290377063, 1.9819920141845266, 0.34641646623531525],
+                  [1.125307800372482, -0.7786791090090388, 1.0132432907461693],
+                  [-1.074260071427662, 1.1689175378524908, 0.33172419912455553]])
+    m = fdimodset(ct.ss(A, b, C, np.zeros((3, 1))), faults=[0], faults_sen=[0, 1, 2])
+    row = np.array([0, 1, 1, 0])
+    lo, kronl = _oracle_least_order(m, [0, 3])
+    assert (lo, kronl) == (2, [2])
+    rd, orders, least = fdichkspec(m, [row])
+    assert (rd[0], orders[0], least[0]) == (1, 2, 2)
+    Qs, Rs, infos = efdisyn(m, [row], poles=POLES)
+    assert infos[0].order == 2
+    lams = [0.2j, 1j, 0.5 + 3j, 10j]
+    assert decoupling_error(m, Qs[0], [m.faults[0], m.faults[3]], lams) <= 1e-8
+    np.testing.assert_array_equal(fditspec(Rs[0]).astype(int)[0], row)
+    np.testing.assert_allclose(np.sort(np.linalg.eigvals(Qs[0].sys.A).real), np.sort(POLES[:2]),
+                               rtol=1e-6)
+    # the whole check of the property test on this seed
+    _check_plant(85583)

@@ -163,3 +163,34 @@ def test_glnull_descriptor_improper_plant():
         S = np.block([[A - s * E, B], [C, D]])
         assert np.linalg.norm(w @ S) <= 1e-12 * np.linalg.norm(S) * np.linalg.norm(w)
         assert w[0, 3] / w[0, 2] == pytest.approx(-s)
+
+
+# Regression (hypothesis seed 85583 of tests/fdi/test_fdi_properties.py): the equilibrated
+# decoupling pencil of G_e = [C (sI - A)^{-1} b, e_3] (3 states). The old staircase decided
+# the rank of a row compression on the sub-block alone: the second pass met a pivot of
+# 7.6e-12 (threshold 5.8e-12) whose accumulated block had its smallest singular value at
+# 4e-16, and reported the left index [4], larger than the state dimension.
+REG_A = np.array([[-3.497422969997324, 0.9829458599994969, 0.24526705609838637],
+                  [-0.2450465961691872, -3.515507623400379, 0.7832089027355432],
+                  [1.1670470690186705, 0.46588055907801346, -1.7449222026602658]])
+REG_B = np.array([[-0.001013608088209475, 0.0], [0.8659497680874639, 0.0],
+                  [0.5001299548596455, 0.0]])
+REG_C = np.array([[0.017131481451885314, 0.9909960070922633, 0.17320823311765762],
+                  [0.562653900186241, -0.3893395545045194, 0.5066216453730846],
+                  [-0.537130035713831, 0.5844587689262454, 0.16586209956227776]])
+REG_D = np.array([[0.0, 0.0], [0.0, 0.0], [0.0, 1.0]])
+
+
+def test_staircase_rank_decided_on_the_accumulated_block():
+    ln = glnull(REG_A, REG_B, REG_C, REG_D)
+    kronl, _, rank = ab08nd_kronecker(REG_A, REG_B, REG_C, REG_D)
+    assert ln.degrees == kronl == [2] and rank == 2
+    # defining property of a left index: the McMillan degree of the minimal basis
+    # equals the index sum and cannot exceed the state dimension
+    A, B, C, D = ln.standard()
+    Am, _, _, _ = minreal(A, B, C, D)
+    assert Am.shape[0] == sum(ln.degrees) <= REG_A.shape[0]
+    S = lambda s: np.block([[REG_A - s * np.eye(3), REG_B], [REG_C, REG_D]])  # noqa: E731
+    for s in (0.3j, 1.0 + 2.0j, -0.7 + 5j):
+        W = _basis_eval(ln, s)
+        assert np.linalg.norm(W @ S(s)) <= 1e-12 * np.linalg.norm(W) * np.linalg.norm(S(s))

@@ -43,6 +43,19 @@ def _staircase(M: np.ndarray, N: np.ndarray, thr: float):
     ``N``); the leading ``i0 x j0`` block carries the right and infinite
     structure, the trailing block has ``N`` of full column rank.
     ``blocks`` lists ``(tau_j, rho_j)``.
+
+    Rank decision of a row compression (``rho_j``): in exact arithmetic the accumulated
+    block ``M[:, :j0 + tau]`` (the pivot blocks taken so far and the new ``tau`` columns;
+    ``M[i0:, :j0]`` is zero) has rank ``i0 + rank(M[i0:, j0:j0 + tau])``. Numerically the
+    sub-block alone is not rank revealing: the staircase pivots form a block-triangular
+    matrix that can be ill conditioned, so a sub-block can show a singular value far above
+    ``thr`` (7.6e-12 against ``thr`` = 5.8e-12 in the regression plant of
+    ``tests/lti/test_lti_pencil.py``) while the accumulated block it belongs to has
+    its smallest singular value at the rounding level (4e-16); counting it gave a
+    Kronecker index larger than the state dimension. ``rho_j`` is therefore the number of
+    sub-block singular values above ``thr``, capped by ``rank(M[:, :j0 + tau]) - i0``,
+    the rank of the whole accumulated block by the same rule (the decision belongs to
+    that block). The ``rho_j`` dominant directions of the sub-block are kept.
     """
     M = np.array(M, dtype=float, copy=True)
     N = np.array(N, dtype=float, copy=True)
@@ -74,6 +87,10 @@ def _staircase(M: np.ndarray, N: np.ndarray, thr: float):
         else:
             u, s, _ = np.linalg.svd(M1, full_matrices=True)
             rho = int(np.sum(s > thr))
+            if rho > 0 and i0 > 0:
+                # the decision belongs to the accumulated block (see the docstring)
+                acc = sla.svdvals(M[:, : j0 + tau])
+                rho = min(rho, max(0, int(np.sum(acc > thr)) - i0))
             M[i0:, :] = u.T @ M[i0:, :]
             N[i0:, :] = u.T @ N[i0:, :]
             U[i0:, :] = u.T @ U[i0:, :]
