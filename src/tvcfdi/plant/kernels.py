@@ -16,6 +16,9 @@ Public kernels
     advance ``x`` in place by ``n_sub`` fixed steps of size ``h`` each (``n_sub * h`` in all:
     one current-loop tick is ``h = 1 / (current_rate n_sub)``), voltages and load held;
     classical RK4 with the stick-slip events of docs/plant.md.
+``step_batch_prepared(X, V_D, V_Q, LOAD, C, h, n_sub, W)``
+    :func:`step_prepared` for a batch of runs, the RK4 stages over the runs innermost (same
+    bits; the closed-loop simulator's plant step).
 ``step_tracked(x, v_d, v_q, load, p, h, n_sub, e)``
     the same, and adds the energy of each flow over the interval to ``e`` (``N_ENERGY``
     entries, joules, order of :data:`tvcfdi.plant.layout.ENERGY_NAMES`).
@@ -559,9 +562,26 @@ def _substep(x, mode, vd, vq, load, c, h, track):
         # no set-valued term, or the regularised variant: a smooth ODE
         xn, e, _, _, _ = _rk4(x, 1.0, False, vd, vq, load, c, h, track)
         return xn, mode, e
+    w = x[3]
+    if w != 0.0:
+        # sliding: the plain RK4 step in the direction of motion, kept when no stage and not
+        # the end crosses zero (the common case; _events redoes nothing of it otherwise)
+        d = 1.0 if w > 0.0 else -1.0
+        xn, e, w2, w3, w4 = _rk4(x, d, False, vd, vq, load, c, h, track)
+        if _stages_ok(d, w2, w3, w4) and d * xn[3] > 0.0:
+            return xn, d, _add9(_zero9(), e)
+        return _events(x, vd, vq, load, c, h, track, True, xn, e, w2, w3, w4)
+    return _events(x, vd, vq, load, c, h, track, False, x, _zero9(), 0.0, 0.0, 0.0)
+
+
+@njit(cache=True)
+def _events(x, vd, vq, load, c, h, track, tried, xn0, e0, w20, w30, w40):
+    """The stick-slip events of one step of size h (set-valued friction). ``tried``: the
+    shaft slides at ``x`` and the plain RK4 step in its direction, ``(xn0, e0, w20, w30,
+    w40)``, was computed and crossed zero somewhere (:func:`_substep`)."""
     e_acc = _zero9()
     r = h
-    for _ in range(MAX_EVENTS):
+    for it in range(MAX_EVENTS):
         w = x[3]
         from_rest = w == 0.0
         if from_rest:
@@ -582,7 +602,10 @@ def _substep(x, mode, vd, vq, load, c, h, track):
             d = 1.0 if hold > 0.0 else -1.0  # breakaway in the direction of the excess
         else:
             d = 1.0 if w > 0.0 else -1.0
-        xn, e, w2, w3, w4 = _rk4(x, d, False, vd, vq, load, c, r, track)
+        if it == 0 and tried:
+            xn, e, w2, w3, w4 = xn0, e0, w20, w30, w40
+        else:
+            xn, e, w2, w3, w4 = _rk4(x, d, False, vd, vq, load, c, r, track)
         if _stages_ok(d, w2, w3, w4) and d * xn[3] > 0.0:
             return xn, d, _add9(e_acc, e)
         if from_rest:
@@ -658,6 +681,112 @@ def step(x, v_d, v_q, load, p, h, n_sub):
 def step_prepared(x, v_d, v_q, load, c, h, n_sub):
     """:func:`step` with the constants ``c = prepare(p)`` computed beforehand."""
     _advance(x, v_d, v_q, load, c, h, n_sub, x, False)
+
+
+# columns of the scratch of step_batch_prepared: the state at the step's start, three stages'
+# slopes, the stage state, the limited voltages, the direction, the path and the stage speeds
+(BW_X, BW_K1, BW_K2, BW_K3, BW_Y) = (0, 8, 16, 24, 32)
+BW_VD, BW_VQ, BW_D, BW_PATH, BW_W2, BW_W3 = 40, 41, 42, 43, 44, 45
+#: width of the scratch of :func:`step_batch_prepared` (one row per run)
+BATCH_WORK = 46
+_PATH_EVENTS, _PATH_SMOOTH, _PATH_SLIDING = 0.0, 1.0, 2.0
+
+
+@njit(cache=True, inline="always")
+def _row8(a, b, o):
+    return (a[b, o], a[b, o + 1], a[b, o + 2], a[b, o + 3], a[b, o + 4], a[b, o + 5],
+            a[b, o + 6], a[b, o + 7])
+
+
+@njit(cache=True, inline="always")
+def _put8(a, b, o, v):
+    for i in range(8):
+        a[b, o + i] = v[i]
+
+
+@njit(cache=True)
+def step_batch_prepared(X, V_D, V_Q, LOAD, C, h, n_sub, W):
+    """:func:`step_prepared` for every run of a batch: ``X (n, N_STATES)`` in place, the
+    voltages ``V_D``, ``V_Q`` and ``LOAD`` ``(n,)``, the constants ``C (n, N_DERIVED)``, a
+    scratch ``W (n, BATCH_WORK)``. The same bits as ``step_prepared`` run by run.
+
+    The four RK4 stages each run over the whole batch in turn (the runs innermost): each
+    stage is a short chain of dependent operations, and the runs' chains, independent,
+    overlap in the processor. A run whose step has a stick-slip event (a stage or the end
+    crossing zero speed, or the shaft at rest) is finished by the scalar code, from the
+    stages already computed.
+    """
+    n = X.shape[0]
+    h2 = 0.5 * h
+    h6 = h / 6.0
+    for b in range(n):
+        vd, vq = _limit(V_D[b], V_Q[b], C[b, C_VLIM])
+        W[b, BW_VD] = vd
+        W[b, BW_VQ] = vq
+    for _ in range(n_sub):
+        for b in range(n):
+            if C[b, C_SETVAL] == 0.0 or C[b, C_SMOOTH] != 0.0:
+                W[b, BW_PATH] = _PATH_SMOOTH
+                W[b, BW_D] = 1.0
+            elif X[b, 3] != 0.0:
+                W[b, BW_PATH] = _PATH_SLIDING
+                W[b, BW_D] = 1.0 if X[b, 3] > 0.0 else -1.0
+            else:
+                W[b, BW_PATH] = _PATH_EVENTS
+        for b in range(n):  # stage 1
+            if W[b, BW_PATH] == _PATH_EVENTS:
+                continue
+            xs = _row8(X, b, 0)
+            k1, _, _, _, _, _ = _rhs_inline(xs, W[b, BW_D], False, W[b, BW_VD], W[b, BW_VQ],
+                                            LOAD[b], C[b], False)
+            _put8(W, b, BW_X, xs)
+            _put8(W, b, BW_K1, k1)
+            _put8(W, b, BW_Y, _axpy(xs, h2, k1))
+        for b in range(n):  # stage 2
+            if W[b, BW_PATH] == _PATH_EVENTS:
+                continue
+            y2 = _row8(W, b, BW_Y)
+            k2, _, _, _, _, _ = _rhs_inline(y2, W[b, BW_D], False, W[b, BW_VD], W[b, BW_VQ],
+                                            LOAD[b], C[b], False)
+            W[b, BW_W2] = y2[3]
+            _put8(W, b, BW_K2, k2)
+            _put8(W, b, BW_Y, _axpy(_row8(W, b, BW_X), h2, k2))
+        for b in range(n):  # stage 3
+            if W[b, BW_PATH] == _PATH_EVENTS:
+                continue
+            y3 = _row8(W, b, BW_Y)
+            k3, _, _, _, _, _ = _rhs_inline(y3, W[b, BW_D], False, W[b, BW_VD], W[b, BW_VQ],
+                                            LOAD[b], C[b], False)
+            W[b, BW_W3] = y3[3]
+            _put8(W, b, BW_K3, k3)
+            _put8(W, b, BW_Y, _axpy(_row8(W, b, BW_X), h, k3))
+        for b in range(n):  # stage 4, the step's end, and the events
+            path = W[b, BW_PATH]
+            if path == _PATH_EVENTS:
+                xn, mode, _ = _substep(_row8(X, b, 0), X[b, SLIP], W[b, BW_VD], W[b, BW_VQ],
+                                       LOAD[b], C[b], h, False)
+                _put8(X, b, 0, xn)
+                X[b, SLIP] = mode
+                continue
+            y4 = _row8(W, b, BW_Y)
+            d = W[b, BW_D]
+            k4, _, _, _, _, _ = _rhs_inline(y4, d, False, W[b, BW_VD], W[b, BW_VQ], LOAD[b],
+                                            C[b], False)
+            xs = _row8(W, b, BW_X)
+            xn = _combine8(xs, h6, _row8(W, b, BW_K1), _row8(W, b, BW_K2),
+                           _row8(W, b, BW_K3), k4)
+            if path == _PATH_SMOOTH:
+                _put8(X, b, 0, xn)
+                continue
+            w2, w3, w4 = W[b, BW_W2], W[b, BW_W3], y4[3]
+            if _stages_ok(d, w2, w3, w4) and d * xn[3] > 0.0:
+                _put8(X, b, 0, xn)
+                X[b, SLIP] = d
+            else:
+                xe, mode, _ = _events(xs, W[b, BW_VD], W[b, BW_VQ], LOAD[b], C[b], h, False,
+                                      True, xn, _zero9(), w2, w3, w4)
+                _put8(X, b, 0, xe)
+                X[b, SLIP] = mode
 
 
 @njit(cache=True)

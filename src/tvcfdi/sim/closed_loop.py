@@ -67,128 +67,173 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
     column of each bank input, -1 for v_q), ``cfg``/``S`` its decision logic; outputs
     ``true_out (b, n_rec, N_TRUE)``, ``meas_out (b, n_rec, 6)``, ``cmd_out (b, n_rec, 5)``,
     ``r_out``/``alarm_out (b, n_rec, n_r)``, ``iso_out (b, n_rec)`` (int).
+
+    The time loop is outermost and every stage of a tick loops over the runs (their states
+    are rows of per-batch arrays): the runs are independent, so the processor overlaps their
+    chains of dependent operations (docs/simulator-performance.md). Each run's operations are
+    those of a run simulated alone, in the same order: the same bits whatever the batch.
     """
     n_runs = x0.shape[0]
     n_r = M.shape[0] - n_x
     n_z = z_index.size
+    n_v = M.shape[1]
     n_cmd = scenario.shape[0]
+    n_max = faults.shape[1]
     dt = gains[0, law.G_CURRENT_DT]
     h = dt / n_sub
     speed_div = divisors[M_OMEGA]
-    narrow = M.shape[1] <= fdi.NARROW
+    narrow = n_v <= fdi.NARROW
     variant = fdi.decision_variant(cfg)
+    # per-run state, one row per run (allocated once)
+    X = x0.copy()
+    C = np.empty((n_runs, plant.N_DERIVED))
+    ACC = np.zeros((n_runs, law.ACC_STATE_SIZE))
+    RNG = np.zeros(n_runs, dtype=np.uint64)
+    rng = np.zeros(1, dtype=np.uint64)
     for b in range(n_runs):
-        x = x0[b].copy()
-        c = plant.prepare(p[b])
-        g = gains[b]
-        acc = np.zeros(law.ACC_STATE_SIZE)
-        law.acc_reset(acc)
-        rng = np.zeros(1, dtype=np.uint64)
+        plant.prepare_into(p[b], C[b])
+        law.acc_reset(ACC[b])
         chain.rng_seed(seeds[b, 0], seeds[b, 1], rng)
-        filtered = np.zeros(N_MEASURED)
-        phase = np.zeros(N_MEASURED, dtype=np.int64)  # ticks since each sensor's last sample
-        truth = np.zeros(N_MEASURED)
-        meas = np.zeros(N_MEASURED)
-        memory = np.full(faults.shape[1], np.nan)
-        previous_angle = 0.0
-        volts = np.zeros(2)
-        applied_d = 0.0
-        applied_q = 0.0
-        xf = np.zeros(n_x)
-        z = np.zeros(n_z)
-        z_rest = np.zeros(n_z)
-        r = np.zeros(n_r)
-        work = np.zeros(M.shape[1])
-        dstate = np.zeros(fdi.decision_state_size(cfg))
-        fdi.decision_init(cfg, dstate)
-        e = np.zeros(n_r)
-        exceed = np.zeros(n_r, dtype=np.bool_)
-        alarms = np.zeros(n_r, dtype=np.bool_)
-        candidates = np.zeros(S.shape[1], dtype=np.bool_)
-        iso = fdi.ISOLATE_NONE
-        fdi_phase = 0
-        rec_phase = 0
-        for k in range(n_ticks):
-            # 1. sensors due at this tick
-            _true_values(x, p[b], c, truth)
+        RNG[b] = rng[0]
+    FILT = np.zeros((n_runs, N_MEASURED))
+    TRUTH = np.zeros((n_runs, N_MEASURED))
+    MEAS = np.zeros((n_runs, N_MEASURED))
+    MEMORY = np.full((n_runs, n_max), np.nan)
+    PREV = np.zeros(n_runs)   # the last resolver sample (speed from the angle)
+    VOLTS = np.zeros((n_runs, 2))
+    AD = np.zeros(n_runs)     # the voltages the inverter applies this tick
+    AQ = np.zeros(n_runs)
+    LOAD = np.zeros(n_runs)
+    STROKE = np.zeros(n_runs)
+    W = np.zeros((n_runs, plant.BATCH_WORK))
+    XF = np.zeros((n_runs, n_x))
+    Z = np.zeros((n_runs, n_z))
+    z_rest = np.zeros(n_z)
+    R = np.zeros((n_runs, n_r))
+    WORK = np.zeros((n_runs, n_v))
+    DSTATE = np.zeros((n_runs, fdi.decision_state_size(cfg)))
+    for b in range(n_runs):
+        fdi.decision_init(cfg, DSTATE[b])
+    E = np.zeros((n_runs, n_r))
+    EXCEED = np.zeros((n_runs, n_r), dtype=np.bool_)
+    ALARMS = np.zeros((n_runs, n_r), dtype=np.bool_)
+    CAND = np.zeros((n_runs, S.shape[1]), dtype=np.bool_)
+    ISO = np.full(n_runs, fdi.ISOLATE_NONE, dtype=np.int64)
+    # which sensors of which run have a fault (the others skip the fault loop)
+    FAULTED = np.zeros((n_runs, N_MEASURED), dtype=np.bool_)
+    for b in range(n_runs):
+        for j in range(n_faults[b]):
+            FAULTED[b, int(faults[b, j, chain.F_SENSOR])] = True
+    phase = np.zeros(N_MEASURED, dtype=np.int64)  # ticks since each sensor's last sample
+    due = np.zeros(N_MEASURED, dtype=np.bool_)
+    fdi_phase = 0
+    rec_phase = 0
+    for k in range(n_ticks):
+        # 1. sensors due at this tick (the schedule is the same for every run)
+        for s in range(N_MEASURED):
+            due[s] = phase[s] == 0
+            phase[s] = phase[s] + 1 if phase[s] + 1 < divisors[s] else 0
+        for b in range(n_runs):
+            TRUTH[b, M_THETA] = X[b, layout.THETA_M]
+            TRUTH[b, M_OMEGA] = X[b, layout.OMEGA_M]
+            TRUTH[b, M_Y_A] = X[b, layout.X_NUT]   # plant.stroke: the nut position
+            TRUTH[b, M_I_Q] = X[b, layout.I_Q]
+            TRUTH[b, M_I_D] = X[b, layout.I_D]
+            TRUTH[b, M_F_E] = plant.compliance_force_prepared(X[b], C[b])
+            state = RNG[b]
             for s in range(N_MEASURED):
-                due = phase[s] == 0
-                phase[s] = phase[s] + 1 if phase[s] + 1 < divisors[s] else 0
-                if due:
-                    value = chain.sense(truth[s], sensors[b, s], filtered, s, rng)
-                    if s == M_OMEGA and speed_from_angle:
-                        value = (meas[M_THETA] - previous_angle) / (speed_div * dt) if k else 0.0
-                        previous_angle = meas[M_THETA]
-                    meas[s] = chain.apply_faults(s, value, k, dt, faults[b], n_faults[b],
-                                                 memory, rng)
-            # 2. command shaping and the ACC
-            row = min(k // n_command, n_cmd - 1)
-            beta_cmd = scenario[row, 0]
-            stroke_ref = law.shape_command(acc, g, beta_cmd)
-            law.acc_tick(acc, g, stroke_ref, meas[M_Y_A], meas[M_OMEGA], meas[M_I_Q],
-                         meas[M_I_D], volts)
-            # 3. the FDI bank on the measurements and the commanded v_q
-            fdi_due = fdi_phase == 0
-            fdi_phase = fdi_phase + 1 if fdi_phase + 1 < fdi_div else 0
-            if fdi_on and fdi_due:
+                if not due[s]:
+                    continue
+                value, FILT[b, s], state = chain.sense_scalar(
+                    TRUTH[b, s], sensors[b, s, chain.S_RESOLUTION], sensors[b, s, chain.S_NOISE],
+                    sensors[b, s, chain.S_ALPHA], sensors[b, s, chain.S_OFFSET], FILT[b, s],
+                    state)
+                if s == M_OMEGA and speed_from_angle:
+                    value = (MEAS[b, M_THETA] - PREV[b]) / (speed_div * dt) if k else 0.0
+                    PREV[b] = MEAS[b, M_THETA]
+                if FAULTED[b, s]:
+                    value, state = chain.faults_scalar(s, value, k, dt, faults, b, n_faults[b],
+                                                       MEMORY, state)
+                MEAS[b, s] = value
+            RNG[b] = state
+        # 2. command shaping and the ACC
+        row = min(k // n_command, n_cmd - 1)
+        beta_cmd = scenario[row, 0]
+        for b in range(n_runs):
+            g = gains[b]
+            acc = ACC[b]
+            STROKE[b] = law.shape_command(acc, g, beta_cmd)
+            law.acc_tick(acc, g, STROKE[b], MEAS[b, M_Y_A], MEAS[b, M_OMEGA], MEAS[b, M_I_Q],
+                         MEAS[b, M_I_D], VOLTS[b])
+        # 3. the FDI bank on the measurements and the commanded v_q
+        fdi_due = fdi_phase == 0
+        fdi_phase = fdi_phase + 1 if fdi_phase + 1 < fdi_div else 0
+        if fdi_on and fdi_due:
+            for b in range(n_runs):
+                z = Z[b]
                 for j in range(n_z):
-                    z[j] = volts[1] if z_index[j] < 0 else meas[z_index[j]]
+                    z[j] = VOLTS[b, 1] if z_index[j] < 0 else MEAS[b, z_index[j]]
                 if k == 0:
                     # the plant starts at rest under the voltage held before the run (0 V),
                     # not under the ACC's first output: start the filters there
                     for j in range(n_z):
                         z_rest[j] = 0.0 if z_index[j] < 0 else z[j]
-                    fdi.generator_init(P, z_rest, xf)
+                    fdi.generator_init(P, z_rest, XF[b])
                 # the bank's width and the evaluation filter are fixed for the run: the
                 # inlined variants, chosen by predictable branches (no call per sample)
                 if narrow:
-                    fdi.generator_step_narrow(M, n_x, xf, z, r, work)
+                    fdi.generator_step_narrow(M, n_x, XF[b], z, R[b], WORK[b])
                 else:
-                    fdi.generator_step(M, n_x, xf, z, r, work)
+                    fdi.generator_step(M, n_x, XF[b], z, R[b], WORK[b])
                 if variant == fdi.VARIANT_NONE:
-                    fdi.decision_step_none(cfg, dstate, r, e, exceed, alarms)
+                    fdi.decision_step_none(cfg, DSTATE[b], R[b], E[b], EXCEED[b], ALARMS[b])
                 elif variant == fdi.VARIANT_LOWPASS:
-                    fdi.decision_step_lowpass(cfg, dstate, r, e, exceed, alarms)
+                    fdi.decision_step_lowpass(cfg, DSTATE[b], R[b], E[b], EXCEED[b], ALARMS[b])
                 elif variant == fdi.VARIANT_RMS:
-                    fdi.decision_step_rms(cfg, dstate, r, e, exceed, alarms)
+                    fdi.decision_step_rms(cfg, DSTATE[b], R[b], E[b], EXCEED[b], ALARMS[b])
                 else:
-                    fdi.decision_step_rms_wide(cfg, dstate, r, e, exceed, alarms)
-                iso = fdi.isolate_index(S, alarms, candidates)
-            # 4. inverter (computation delay) and plant
+                    fdi.decision_step_rms_wide(cfg, DSTATE[b], R[b], E[b], EXCEED[b],
+                                               ALARMS[b])
+                ISO[b] = fdi.isolate_index(S, ALARMS[b], CAND[b])
+        # 4. inverter (computation delay) and plant
+        direct = scenario[row, 4]
+        vehicle = np.isnan(direct)
+        for b in range(n_runs):
             if delay:
                 if k == 0:
-                    applied_d, applied_q = 0.0, 0.0
+                    AD[b], AQ[b] = 0.0, 0.0
             else:
-                applied_d, applied_q = volts[0], volts[1]
-            direct = scenario[row, 4]
-            if np.isnan(direct):
-                load = plant.vehicle_load(x[layout.BETA], scenario[row, 1], scenario[row, 2],
-                                          scenario[row, 3], 0.0, p[b])
+                AD[b], AQ[b] = VOLTS[b, 0], VOLTS[b, 1]
+            if vehicle:
+                LOAD[b] = plant.vehicle_load(X[b, layout.BETA], scenario[row, 1],
+                                             scenario[row, 2], scenario[row, 3], 0.0, p[b])
             else:
-                load = direct
-            record = rec_phase == 0
-            rec_phase = rec_phase + 1 if rec_phase + 1 < decimation else 0
-            if record:
-                i = k // decimation
-                true_out[b, i, 0] = x[layout.BETA]
-                true_out[b, i, 1] = x[layout.BETA_DOT]
-                true_out[b, i, 2] = truth[M_THETA]
-                true_out[b, i, 3] = truth[M_OMEGA]
-                true_out[b, i, 4] = truth[M_I_D]
-                true_out[b, i, 5] = truth[M_I_Q]
-                true_out[b, i, 6] = truth[M_Y_A]
-                true_out[b, i, 7] = truth[M_F_E]
+                LOAD[b] = direct
+        record = rec_phase == 0
+        rec_phase = rec_phase + 1 if rec_phase + 1 < decimation else 0
+        if record:
+            i = k // decimation
+            for b in range(n_runs):
+                true_out[b, i, 0] = X[b, layout.BETA]
+                true_out[b, i, 1] = X[b, layout.BETA_DOT]
+                true_out[b, i, 2] = TRUTH[b, M_THETA]
+                true_out[b, i, 3] = TRUTH[b, M_OMEGA]
+                true_out[b, i, 4] = TRUTH[b, M_I_D]
+                true_out[b, i, 5] = TRUTH[b, M_I_Q]
+                true_out[b, i, 6] = TRUTH[b, M_Y_A]
+                true_out[b, i, 7] = TRUTH[b, M_F_E]
                 for s in range(N_MEASURED):
-                    meas_out[b, i, s] = meas[s]
+                    meas_out[b, i, s] = MEAS[b, s]
                 cmd_out[b, i, 0] = beta_cmd
-                cmd_out[b, i, 1] = stroke_ref
-                cmd_out[b, i, 2] = volts[0]
-                cmd_out[b, i, 3] = volts[1]
-                cmd_out[b, i, 4] = load
+                cmd_out[b, i, 1] = STROKE[b]
+                cmd_out[b, i, 2] = VOLTS[b, 0]
+                cmd_out[b, i, 3] = VOLTS[b, 1]
+                cmd_out[b, i, 4] = LOAD[b]
                 for j in range(n_r):
-                    r_out[b, i, j] = r[j]
-                    alarm_out[b, i, j] = alarms[j]
-                iso_out[b, i] = iso
-            plant.step_prepared(x, applied_d, applied_q, load, c, h, n_sub)
-            if delay:
-                applied_d, applied_q = volts[0], volts[1]
+                    r_out[b, i, j] = R[b, j]
+                    alarm_out[b, i, j] = ALARMS[b, j]
+                iso_out[b, i] = ISO[b]
+        plant.step_batch_prepared(X, AD, AQ, LOAD, C, h, n_sub, W)
+        if delay:
+            for b in range(n_runs):
+                AD[b], AQ[b] = VOLTS[b, 0], VOLTS[b, 1]

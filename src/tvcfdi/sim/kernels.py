@@ -39,20 +39,50 @@ def rng_seed(seed: int, run: int, state: np.ndarray) -> None:
     state[0] = _mix(_mix(np.uint64(seed) + _GOLDEN) ^ (np.uint64(run) * _MIX2 + _GOLDEN))
 
 
+@njit(cache=True, inline="always")
+def next_uniform(state: np.uint64) -> tuple[np.uint64, float]:
+    """``(new state, uniform)``: :func:`rng_uniform` on a state held in a scalar (the
+    simulator's loop keeps one per run in a uint64 array)."""
+    state = state + _GOLDEN
+    return state, float(_mix(state) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@njit(cache=True, inline="always")
+def next_normal(state: np.uint64) -> tuple[np.uint64, float]:
+    """``(new state, standard normal)``: :func:`rng_normal` on a scalar state."""
+    state, u1 = next_uniform(state)
+    state, u2 = next_uniform(state)
+    return state, math.sqrt(-2.0 * math.log(1.0 - u1)) * math.cos(2.0 * math.pi * u2)
+
+
 @njit(cache=True)
 def rng_uniform(state: np.ndarray) -> float:
     """The next uniform in [0, 1) (53 random bits) of the SplitMix64 stream."""
-    state[0] = state[0] + _GOLDEN
-    return float(_mix(state[0]) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+    state[0], u = next_uniform(state[0])
+    return u
 
 
 @njit(cache=True)
 def rng_normal(state: np.ndarray) -> float:
     """A standard normal (Box-Muller on two uniforms; the sine partner is not kept, so the
     stream consumption is fixed: two uniforms per normal)."""
-    u1 = rng_uniform(state)
-    u2 = rng_uniform(state)
-    return math.sqrt(-2.0 * math.log(1.0 - u1)) * math.cos(2.0 * math.pi * u2)
+    state[0], z = next_normal(state[0])
+    return z
+
+
+@njit(cache=True, inline="always")
+def sense_scalar(true_value: float, resolution: float, noise: float, alpha: float,
+                 offset: float, filtered: float, state: np.uint64
+                 ) -> tuple[float, float, np.uint64]:
+    """:func:`sense` on scalars: ``(value, new filter state, new random state)``."""
+    filtered = alpha * filtered + (1.0 - alpha) * true_value
+    value = filtered + offset
+    if noise > 0.0:
+        state, z = next_normal(state)
+        value += noise * z
+    if resolution > 0.0:
+        value = resolution * math.floor(value / resolution + 0.5)
+    return value, filtered, state
 
 
 @njit(cache=True)
@@ -63,15 +93,44 @@ def sense(true_value: float, row: np.ndarray, filtered: np.ndarray, k: int,
     ``filtered[k]`` holds the sensor's low-pass state (``alpha = exp(-2 pi f_b T_s)`` for
     its bandwidth ``f_b`` and sample time ``T_s``; ``alpha = 0`` passes the signal through).
     """
-    a = row[S_ALPHA]
-    filtered[k] = a * filtered[k] + (1.0 - a) * true_value
-    value = filtered[k] + row[S_OFFSET]
-    if row[S_NOISE] > 0.0:
-        value += row[S_NOISE] * rng_normal(rng)
-    q = row[S_RESOLUTION]
-    if q > 0.0:
-        value = q * math.floor(value / q + 0.5)
+    value, filtered[k], rng[0] = sense_scalar(true_value, row[S_RESOLUTION], row[S_NOISE],
+                                              row[S_ALPHA], row[S_OFFSET], filtered[k],
+                                              rng[0])
     return value
+
+
+@njit(cache=True, inline="always")
+def faults_scalar(sensor: int, value: float, tick: int, dt: float, faults: np.ndarray,
+                  run: int, n_faults: int, memory: np.ndarray, state: np.uint64
+                  ) -> tuple[float, np.uint64]:
+    """:func:`apply_faults` for run ``run`` of ``faults (b, n_max, 4)`` and ``memory (b,
+    n_max)``, the random state a scalar: ``(value, new random state)``."""
+    for j in range(n_faults):
+        if int(faults[run, j, F_SENSOR]) != sensor:
+            continue
+        onset = int(faults[run, j, F_ONSET])
+        if tick < onset:
+            continue
+        kind = int(faults[run, j, F_KIND])
+        size = faults[run, j, F_SIZE]
+        if kind == BIAS:
+            value = value + size
+        elif kind == DRIFT:
+            value = value + size * (tick - onset) * dt
+        elif kind == GAIN:
+            value = value * (1.0 + size)
+        elif kind == STUCK:
+            if math.isnan(memory[run, j]):
+                memory[run, j] = value
+            value = memory[run, j]
+        elif kind == NOISE:
+            state, z = next_normal(state)
+            value = value + size * z
+        elif kind == DROPOUT:
+            state, u = next_uniform(state)
+            if u < size:
+                value = 0.0
+    return value, state
 
 
 @njit(cache=True)
@@ -81,27 +140,6 @@ def apply_faults(sensor: int, value: float, tick: int, dt: float, faults: np.nda
 
     ``memory[j]`` keeps fault ``j``'s stuck value (NaN until its onset).
     """
-    for j in range(n_faults):
-        if int(faults[j, F_SENSOR]) != sensor:
-            continue
-        onset = int(faults[j, F_ONSET])
-        if tick < onset:
-            continue
-        kind = int(faults[j, F_KIND])
-        size = faults[j, F_SIZE]
-        if kind == BIAS:
-            value = value + size
-        elif kind == DRIFT:
-            value = value + size * (tick - onset) * dt
-        elif kind == GAIN:
-            value = value * (1.0 + size)
-        elif kind == STUCK:
-            if math.isnan(memory[j]):
-                memory[j] = value
-            value = memory[j]
-        elif kind == NOISE:
-            value = value + size * rng_normal(rng)
-        elif kind == DROPOUT:
-            if rng_uniform(rng) < size:
-                value = 0.0
+    value, rng[0] = faults_scalar(sensor, value, tick, dt, faults.reshape((1, faults.shape[0], faults.shape[1])),
+                                  0, n_faults, memory.reshape((1, memory.size)), rng[0])
     return value
