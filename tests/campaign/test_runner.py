@@ -323,3 +323,62 @@ def test_closed_loop_consequence_the_true_stroke_is_off_by_the_bias(tmp_path, cl
     assert ds["detected"].all() and (ds["isolation"].values == 1).all()
     assert not ds["false_alarm"].any()
     assert (ds["detection_delay"].values <= 2e-3).all()
+
+
+def test_cli_report_writes_the_figures_and_the_metrics_tables(tmp_path, reference):
+    from tvcfdi.campaign import metrics
+
+    path, ds = reference
+    cli = CliRunner()
+    out = tmp_path / "report"
+    result = cli.invoke(app, ["campaign", "report", str(path), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    names = sorted(p.name for p in out.iterdir())
+    # the tiny campaign has a y_a bias: Fig. 5-, 7- and 8-like figures, PNG and SVG each
+    assert names == sorted([f"tiny-{k}.{s}" for k in ("reference", "residuals",
+                                                       "consequence") for s in ("png", "svg")]
+                           + ["metrics.json", "metrics.md"])
+    assert (out / "tiny-residuals.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (out / "tiny-consequence.svg").read_text().lstrip().startswith("<?xml")
+    row, = json.loads((out / "metrics.json").read_text())
+    s = metrics.summary(ds)
+    assert row["campaign"] == "tiny" and row["detected"] == s["detected"] == 5
+    assert row["min_detection_margin"] == pytest.approx(
+        np.nanmax(ds["fault_peak_ratio"].values, axis=1).min() - 1)
+    table = (out / "metrics.md").read_text()
+    assert f"| tiny | 5 | range | {s['false_alarms']} / 5 | 5 / 5 |" in table
+    again = cli.invoke(app, ["campaign", "report", str(path), "--out", str(out)])
+    assert again.exit_code == 2 and "--force" in again.output
+    forced = cli.invoke(app, ["campaign", "report", str(path), "--out", str(out), "--force"])
+    assert forced.exit_code == 0, forced.output
+    (tmp_path / "file").write_text("x")
+    blocked = cli.invoke(app, ["campaign", "report", str(path), "--out", str(tmp_path / "file")])
+    assert blocked.exit_code == 2 and "is a file" in blocked.output
+    none = cli.invoke(app, ["campaign", "report"])
+    assert none.exit_code == 2 and "at least one campaign store" in none.output
+
+
+def test_cli_thresholds_from_a_fault_free_store_and_the_default_store(tmp_path, client,
+                                                                      monkeypatch):
+    free = parse_definition({**TINY, "name": "free", "faults": [], "runs": 2, "chunk_size": 2})
+    runner.run_campaign(free, tmp_path / "free", client=client)
+    path = tmp_path / "tiny.toml"
+    lines = [f"{k} = {json.dumps(v)}" for k, v in TINY.items() if k != "faults"]
+    lines += ["[[faults]]"] + [f"{k} = {json.dumps(v)}" for k, v in TINY["faults"][0].items()]
+    path.write_text("\n".join(lines) + "\n")
+    monkeypatch.chdir(tmp_path)
+    cli = CliRunner()
+    result = cli.invoke(app, ["campaign", "run", str(path), "--scheduler",
+                              client.scheduler.address, "--thresholds-from", "free",
+                              "--margin", "1.5", "--runs", "2"])
+    assert result.exit_code == 0, result.output
+    ds = store.load(tmp_path / "tiny.zarr")  # the default store: NAME.zarr here
+    definition = json.loads(ds.attrs["campaign"])
+    assert definition["thresholds"] == {"policy": "data", "store": "free", "margin": 1.5,
+                                        "persistence": 1, "fraction": 0.05}
+    np.testing.assert_array_equal(ds["threshold"].values,
+                                  1.5 * store.load(tmp_path / "free")["peak_abs"].values.max(0))
+    for args, rule in ((["--thresholds-from", "nowhere"], "not a campaign store"),
+                       (["--thresholds-from", "free", "--margin", "0.5"], "must be a number")):
+        bad = cli.invoke(app, ["campaign", "run", str(path), *args])
+        assert bad.exit_code == 2 and rule in bad.output, bad.output

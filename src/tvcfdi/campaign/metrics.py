@@ -13,6 +13,10 @@ period; peaks ``max |r|`` are taken over the recorded samples):
   delay of the earliest such alarm from the onset;
 * ``isolation[run]``: the final verdict, :data:`VERDICTS` (``correct`` when the isolated
   fault is the injected sensor's).
+
+:func:`summary` adds ``min_detection_margin``: over the faulty runs, the smallest
+``max_i fault_peak_ratio[run, i] - 1``, how far the residual that detects the fault rises
+above its threshold (the paper: "exceeded by at least 20 %").
 """
 
 from __future__ import annotations
@@ -92,6 +96,11 @@ def summary(ds: Any) -> dict[str, Any]:
                                 if np.isfinite(ds["detection_delay"].values).any() else None),
         "residuals": {},
     }
+    if faulty.any():
+        # what detection rests on: the residual that rises most above its threshold after the
+        # onset; the paper asks every fault to exceed its threshold by at least 20 %
+        strongest = np.nanmax(ds["fault_peak_ratio"].values[faulty], axis=1)
+        out["min_detection_margin"] = float(strongest.min() - 1.0)
     if "stroke_error_end" in ds:
         end = ds["stroke_error_end"].values
         out["stroke_error_end"] = [float(end.min()), float(end.max())]

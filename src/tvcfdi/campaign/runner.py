@@ -30,8 +30,9 @@ from tvcfdi.sim.faults import FAULT_KINDS, SIM_SENSORS, FaultSpec
 __all__ = ["Prepared", "draw_faults", "draw_parameters", "input_hashes", "prepare",
            "run_campaign", "simulate_chunk"]
 
-#: The signals kept as decimated traces besides the residuals.
-TRACES = ("stroke_ref", "true_y_a", "meas_y_a", "true_omega_m", "true_i_q")
+#: The signals kept as decimated traces besides the residuals (the report's Figs. 5-8).
+TRACES = ("beta_cmd", "stroke_ref", "true_y_a", "meas_y_a", "true_omega_m", "true_i_q",
+          "load", "v_q")
 
 
 @dataclass(frozen=True)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from pathlib import Path
@@ -50,8 +51,10 @@ def campaign_show(name: Annotated[str, typer.Argument(help="A built-in campaign 
 @user_errors
 def campaign_run(
     name: Annotated[str, typer.Argument(help="A built-in campaign or a TOML file.")],
-    store_dir: Annotated[Path, typer.Option("--store", help="The campaign's Zarr store "
-                                            "(a directory; rerun to resume).")],
+    store_dir: Annotated[Path | None, typer.Option(
+        "--out", "--store", help="The campaign's Zarr store (a directory; rerun the same "
+                                 "command to resume).",
+        show_default="NAME.zarr in the current directory")] = None,
     scheduler: Annotated[str | None, typer.Option(
         help="Address of a running dask scheduler, e.g. tcp://HOST:8786.",
         show_default="a LocalCluster")] = None,
@@ -60,6 +63,13 @@ def campaign_run(
     runs: Annotated[int | None, typer.Option(
         help="Number of runs instead of the definition's (a store of N whole chunks grows "
              "to more runs of the same campaign).", show_default="the definition's")] = None,
+    thresholds_from: Annotated[Path | None, typer.Option(
+        "--thresholds-from", help="Set the thresholds from this fault-free campaign's store "
+                                  "(the data policy: --margin x its largest |r|) instead of "
+                                  "the definition's policy.")] = None,
+    margin: Annotated[float, typer.Option(
+        help="With --thresholds-from: the margin over the largest fault-free |r| (>= 1).")
+    ] = 1.2,
 ) -> None:
     """Run a campaign, or resume it: only the chunks missing from the store are computed."""
     from tvcfdi.campaign.definitions import load_definition, parse_definition
@@ -72,9 +82,20 @@ def campaign_run(
         raise option_error("--workers", workers, "must be an integer >= 1")
     if workers is not None and scheduler is not None:
         raise option_error("--workers", workers, "goes with a LocalCluster, not --scheduler")
+    if not (math.isfinite(margin) and margin >= 1.0):
+        raise option_error("--margin", margin, "must be a number >= 1")
     d = load_definition(name)
     if runs is not None:
         d = parse_definition({**d.canonical(), "runs": runs}, name)
+    if thresholds_from is not None:
+        if not (thresholds_from / "zarr.json").is_file():
+            raise option_error("--thresholds-from", str(thresholds_from),
+                               "is not a campaign store (no zarr.json)")
+        d = parse_definition({**d.canonical(), "thresholds": {
+            "policy": "data", "store": str(thresholds_from), "margin": margin,
+            "persistence": d.thresholds.persistence}}, name)
+    if store_dir is None:
+        store_dir = Path(f"{d.name}.zarr")
     err = console(stderr=True)
     started = time.perf_counter()
     state: dict = {}
@@ -124,18 +145,54 @@ def campaign_run(
 @campaign_app.command("report")
 @user_errors
 def campaign_report(
-    store_dir: Annotated[Path, typer.Option("--store", help="A campaign's Zarr store.")],
+    stores: Annotated[list[Path] | None, typer.Argument(
+        metavar="STORE...", help="Campaign stores (one or more), e.g. fault-free.zarr bias-y_a.zarr.",
+        show_default=False)] = None,
+    store_dir: Annotated[Path | None, typer.Option(
+        "--store", help="A campaign store (the same as giving it as an argument).")] = None,
+    out_dir: Annotated[Path | None, typer.Option(
+        "--out", help="Write the figures (Figs. 5-8 like, PNG and SVG) and the metrics "
+                      "(metrics.md, metrics.json) into this folder, made if missing.")] = None,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite existing files.")] = False,
 ) -> None:
-    """The metrics of a campaign store: detection, false alarms, worst margins."""
-    _report(console(), store_dir)
+    """The metrics of campaign stores: detection, false alarms, worst margins; with --out,
+    the figures and the tables as files."""
+    from tvcfdi.campaign import store
+
+    paths = list(stores or []) + ([store_dir] if store_dir is not None else [])
+    if not paths:
+        raise option_error("STORE", None, "give at least one campaign store")
+    if out_dir is not None and out_dir.exists() and not out_dir.is_dir():
+        raise option_error("--out", str(out_dir), "is a file; give a folder")
+    out = console()
+    loaded = [store.load(p) for p in paths]
+    for path, ds in zip(paths, loaded, strict=True):
+        _report(out, path, ds)
+    if out_dir is None:
+        return
+    from tvcfdi.report.campaign import report_files, write_report
+
+    existing = [n for n in report_files(loaded) if (out_dir / n).exists()]
+    if existing and not force:
+        raise option_error("--out", str(out_dir), f"already holds {', '.join(existing[:3])}"
+                           + (" ..." if len(existing) > 3 else "") + "; give --force to "
+                           "overwrite them or another folder")
+    if not out_dir.exists():
+        out_dir.mkdir(parents=True)
+        out.print(f"made {escape(str(out_dir))}")
+    with console(stderr=True).status("drawing the figures"):
+        written = write_report(loaded, out_dir)
+    out.print(f"wrote {len(written)} files into {escape(str(out_dir))}: "
+              + ", ".join(escape(p.name) for p in written if p.suffix != ".svg"),
+              soft_wrap=True)
 
 
-def _report(out, root: Path) -> None:
+def _report(out, root: Path, ds=None) -> None:
     import json
 
     from tvcfdi.campaign import metrics, store
 
-    ds = store.load(root)
+    ds = store.load(root) if ds is None else ds
     d = json.loads(ds.attrs["campaign"])
     s = metrics.summary(ds)
     missing = d["runs"] - s["runs"]
@@ -154,6 +211,8 @@ def _report(out, root: Path) -> None:
         table.add_row("unisolable", f"{s['unisolable']} / {n}")
         if s["max_detection_delay"] is not None:
             table.add_row("worst detection delay, s", f"{s['max_detection_delay']:.4g}")
+        table.add_row("min margin above threshold (detecting residual)",
+                      f"{100 * s['min_detection_margin']:+.0f} %")
         if "stroke_error_end" in s and any(f["sensor"] == "y_a" for f in d["faults"]):
             lo, hi = s["stroke_error_end"]
             table.add_row("stroke error at the end (cmd - true), mm",
@@ -176,14 +235,16 @@ def _report(out, root: Path) -> None:
 @campaign_app.command("thresholds")
 @user_errors
 def campaign_thresholds(
-    store_dir: Annotated[Path, typer.Option("--store", help="A fault-free campaign's store.")],
+    store_arg: Annotated[Path | None, typer.Argument(
+        metavar="STORE", help="A fault-free campaign's store.", show_default=False)] = None,
+    store_dir: Annotated[Path | None, typer.Option(
+        "--store", help="The same as the argument.")] = None,
     margin: Annotated[float, typer.Option(help="Data policy: margin x max fault-free |r| "
                                           "(>= 1).")] = 1.2,
 ) -> None:
     """The thresholds a fault-free campaign gives: the campaign's own (its policy) and the
     data-driven ones (margin x the largest fault-free |r| over every run)."""
     import json
-    import math
 
     import numpy as np
 
@@ -192,6 +253,9 @@ def campaign_thresholds(
 
     if not (math.isfinite(margin) and margin >= 1.0):
         raise option_error("--margin", margin, "must be a number >= 1")
+    store_dir = store_arg if store_arg is not None else store_dir
+    if store_dir is None:
+        raise option_error("STORE", None, "give a fault-free campaign's store")
     ds = store.load(store_dir)
     d = json.loads(ds.attrs["campaign"])
     if np.isfinite(ds["fault_onset"].values).any():
@@ -214,4 +278,5 @@ def campaign_thresholds(
                       fmt(float(data[j])), f"{data[j] / own:.3g}")
     out.print(table)
     out.print("use them in a campaign file: \\[thresholds] policy = \"data\", store = "
-              f"\"{escape(str(store_dir))}\", margin = {margin:g}", soft_wrap=True)
+              f"\"{escape(str(store_dir))}\", margin = {margin:g}; or run with "
+              f"--thresholds-from {escape(str(store_dir))} --margin {margin:g}", soft_wrap=True)
