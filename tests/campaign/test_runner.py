@@ -150,6 +150,10 @@ def test_stored_runs_are_the_simulator_runs_and_metrics_follow_from_them(referen
     firsts = [t[a.argmax()] for a in (alone[f"alarm_{n}"].values[0]
                                       for n in prep.bank.residual_names) if a.any()]
     late = [f for f in firsts if f >= onset]
+    for j, name in enumerate(prep.bank.residual_names):
+        a = alone[f"alarm_{name}"].values[0]
+        stored = float(run["first_alarm_time"].values[j])
+        assert stored == t[a.argmax()] if a.any() else np.isnan(stored)
     assert bool(run["detected"]) == bool(late)
     if late:
         assert float(run["detection_delay"]) == min(late) - onset
@@ -343,8 +347,12 @@ def test_cli_report_writes_the_figures_and_the_metrics_tables(tmp_path, referenc
     row, = json.loads((out / "metrics.json").read_text())
     s = metrics.summary(ds)
     assert row["campaign"] == "tiny" and row["detected"] == s["detected"] == 5
-    assert row["min_detection_margin"] == pytest.approx(
-        np.nanmax(ds["fault_peak_ratio"].values, axis=1).min() - 1)
+    # the margin of the residuals whose first alarm came after the onset, worst run
+    onset = ds["fault_onset"].values[:, 0]
+    margins = [max(ds["fault_peak_ratio"].values[i, j] - 1 for j in range(ds.sizes["residual"])
+                   if ds["first_alarm_time"].values[i, j] >= onset[i])
+               for i in range(ds.sizes["run"]) if ds["detected"].values[i]]
+    assert row["min_detection_margin"] == pytest.approx(min(margins))
     table = (out / "metrics.md").read_text()
     assert f"| tiny | 5 | range | {s['false_alarms']} / 5 | 5 / 5 |" in table
     again = cli.invoke(app, ["campaign", "report", str(path), "--out", str(out)])

@@ -11,16 +11,20 @@ period; peaks ``max |r|`` are taken over the recorded samples):
 * ``detected[run]``, ``detection_delay[run]``: a residual whose first alarm comes at or after
   the first onset (an alarm latched before it is a false alarm, not a detection), and the
   delay of the earliest such alarm from the onset;
+* ``first_alarm_time[run, residual]``: each residual's first alarm (NaN: none);
 * ``isolation[run]``: the final verdict, :data:`VERDICTS` (``correct`` when the isolated
   fault is the injected sensor's).
 
-:func:`summary` adds ``min_detection_margin``: over the faulty runs, the smallest
-``max_i fault_peak_ratio[run, i] - 1``, how far the residual that detects the fault rises
-above its threshold (the paper: "exceeded by at least 20 %").
+:func:`summary` counts isolation verdicts over the detected runs, and adds
+``min_detection_margin``: over the detected runs, the smallest ``max_i fault_peak_ratio[run,
+i] - 1`` over the residuals ``i`` whose first alarm came at or after the onset
+(``first_alarm_time``), how far the residuals that detect the fault rise above their thresholds
+(the paper: "exceeded by at least 20 %").
 """
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
@@ -72,11 +76,27 @@ def chunk_metrics(ds: Any, thresholds: np.ndarray, residuals: list[str],
             verdict[i] = 3
         else:
             verdict[i] = 1 if sensor[i] is not None and fault_labels[final] == sensor[i] else 2
+    first_time = np.where(np.isfinite(first), first, np.nan)
     return {"peak_ratio": (("run", "residual"), peak),
+            "first_alarm_time": (("run", "residual"), first_time),
             "fault_peak_ratio": (("run", "residual"), fault_peak),
             "false_alarm": (("run",), false_alarm), "false_alarm_time": (("run",), false_time),
             "detected": (("run",), detected), "detection_delay": (("run",), delay),
             "isolation": (("run",), verdict)}
+
+
+def _detection_margins(ds: Any) -> np.ndarray:
+    """Per run: how far the residuals that detected the fault (first alarm at or after the
+    onset) rise above their thresholds after it, ``max fault_peak_ratio - 1`` over them."""
+    ratio = ds["fault_peak_ratio"].values
+    if "first_alarm_time" in ds:
+        onset = ds["fault_onset"].values[:, :1]
+        with np.errstate(invalid="ignore"):
+            detecting = ds["first_alarm_time"].values >= onset
+        ratio = np.where(detecting, ratio, np.nan)
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows: no detection
+        return np.nanmax(ratio, axis=1) - 1.0
 
 
 def summary(ds: Any) -> dict[str, Any]:
@@ -85,22 +105,22 @@ def summary(ds: Any) -> dict[str, Any]:
     faulty = np.isfinite(ds["fault_onset"].values[:, 0]) if "fault_onset" in ds else \
         np.zeros(n, dtype=bool)
     iso = ds["isolation"].values
+    detected = ds["detected"].values & faulty
     out: dict[str, Any] = {
         "runs": int(n), "faulty_runs": int(faulty.sum()),
         "false_alarms": int(ds["false_alarm"].values.sum()),
-        "detected": int(ds["detected"].values[faulty].sum()),
-        "correctly_isolated": int((iso[faulty] == 1).sum()),
-        "wrongly_isolated": int((iso[faulty] == 2).sum()),
-        "unisolable": int((iso[faulty] == 3).sum()),
+        "detected": int(detected.sum()),
+        # a verdict counts where the fault was detected: a run that false-alarmed before the
+        # onset and raised nothing new after it has a final verdict that the fault did not make
+        "correctly_isolated": int((iso[detected] == 1).sum()),
+        "wrongly_isolated": int((iso[detected] == 2).sum()),
+        "unisolable": int((iso[detected] == 3).sum()),
         "max_detection_delay": (float(np.nanmax(ds["detection_delay"].values))
                                 if np.isfinite(ds["detection_delay"].values).any() else None),
         "residuals": {},
     }
-    if faulty.any():
-        # what detection rests on: the residual that rises most above its threshold after the
-        # onset; the paper asks every fault to exceed its threshold by at least 20 %
-        strongest = np.nanmax(ds["fault_peak_ratio"].values[faulty], axis=1)
-        out["min_detection_margin"] = float(strongest.min() - 1.0)
+    if detected.any():
+        out["min_detection_margin"] = float(_detection_margins(ds)[detected].min())
     if "stroke_error_end" in ds:
         end = ds["stroke_error_end"].values
         out["stroke_error_end"] = [float(end.min()), float(end.max())]

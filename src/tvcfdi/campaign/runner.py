@@ -14,6 +14,7 @@ small Dataset (metrics, draws, decimated traces); the driver writes it to the st
 
 from __future__ import annotations
 
+import logging
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -259,8 +260,10 @@ def _client(scheduler: str | None, workers: int | None) -> tuple[Any, Any]:
             raise option_error("--scheduler", scheduler, f"no dask scheduler answered within "
                                f"10 s ({type(error).__name__}: {error})") from None
     n = workers or os.cpu_count() or 1
+    # silence_logs: the nanny's shutdown warnings ("still alive after 4 s, killing") are
+    # noise at the end of a campaign whose chunks are all stored; errors still show
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=":0")
+                           dashboard_address=":0", silence_logs=logging.ERROR)
     return Client(cluster), cluster
 
 

@@ -146,7 +146,8 @@ def campaign_run(
 @user_errors
 def campaign_report(
     stores: Annotated[list[Path] | None, typer.Argument(
-        metavar="STORE...", help="Campaign stores (one or more), e.g. fault-free.zarr bias-y_a.zarr.",
+        metavar="STORE...",
+        help="Campaign stores (one or more), e.g. fault-free.zarr bias-y_a.zarr.",
         show_default=False)] = None,
     store_dir: Annotated[Path | None, typer.Option(
         "--store", help="A campaign store (the same as giving it as an argument).")] = None,
@@ -206,13 +207,14 @@ def _report(out, root: Path, ds=None) -> None:
     if s["faulty_runs"]:
         n = s["faulty_runs"]
         table.add_row("detected", f"{s['detected']} / {n}")
-        table.add_row("correctly isolated", f"{s['correctly_isolated']} / {n}")
+        table.add_row("correctly isolated (of the detected)", f"{s['correctly_isolated']} / {n}")
         table.add_row("wrongly isolated", f"{s['wrongly_isolated']} / {n}")
         table.add_row("unisolable", f"{s['unisolable']} / {n}")
         if s["max_detection_delay"] is not None:
             table.add_row("worst detection delay, s", f"{s['max_detection_delay']:.4g}")
-        table.add_row("min margin above threshold (detecting residual)",
-                      f"{100 * s['min_detection_margin']:+.0f} %")
+        if "min_detection_margin" in s:
+            table.add_row("min margin above threshold (detecting residuals)",
+                          f"{100 * s['min_detection_margin']:+.0f} %")
         if "stroke_error_end" in s and any(f["sensor"] == "y_a" for f in d["faults"]):
             lo, hi = s["stroke_error_end"]
             table.add_row("stroke error at the end (cmd - true), mm",
