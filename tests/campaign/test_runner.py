@@ -63,6 +63,18 @@ def test_chunks_of_any_size_give_the_same_bits(reference):
     xr.testing.assert_equal(_plain(whole), _plain(stored))
 
 
+def test_a_local_cluster_of_two_worker_processes_gives_the_same_bits(tmp_path, reference):
+    """The fast representative of the test below: the first 2 runs, one per chunk, on a real
+    LocalCluster of 2 worker processes (what `tvcfdi campaign run` starts)."""
+    _, ref = reference
+    path = tmp_path / "w2"
+    runner.run_campaign(parse_definition({**TINY, "runs": 2, "chunk_size": 1}), path,
+                        workers=2)
+    assert store.completed(path) == {0, 1}
+    xr.testing.assert_equal(_plain(store.load(path).drop_vars(["residual", "parameter"])),
+                            _plain(ref.isel(run=[0, 1]).drop_vars(["residual", "parameter"])))
+
+
 @pytest.mark.slow
 def test_results_do_not_depend_on_worker_processes_or_chunk_size(tmp_path, reference):
     """LocalClusters of 1 and of 2 worker processes, chunks of 3 and of 2: the same bits."""
