@@ -234,6 +234,12 @@ def test_controller_rates_respect_nyquist(tmp_path, raw_params):
     assert "Nyquist" in str(_error_for(tmp_path, raw_params))
 
 
+def test_loop_rates_must_divide_the_current_loop_rate(tmp_path, raw_params):
+    raw_params["controller"]["speed_rate"]["value"] = 3000.0  # 20 kHz / 3 kHz = 6.67
+    text = str(_error_for(tmp_path, raw_params))
+    assert "field 'controller.speed_rate' = 3000.0" in text and "whole number" in text
+
+
 def test_all_problems_reported_together(tmp_path, raw_params):
     raw_params["motor"]["R_m"]["value"] = -1.0
     raw_params["nozzle"]["k_e"]["value"] = float("nan")

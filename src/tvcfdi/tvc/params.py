@@ -32,7 +32,7 @@ from typing import Any, ClassVar, get_args
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from tvcfdi.errors import MISSING, InputError, Problem
+from tvcfdi.errors import MISSING, FieldError, InputError, Problem
 
 DEFAULT_PARAMS = "callisto_class"
 
@@ -158,6 +158,13 @@ class Controller(_Group):
                                  "Hz (Nyquist)")
         if not self.current_bandwidth > self.speed_bandwidth > self.position_bandwidth:
             raise ValueError("bandwidths must nest: current > speed > position")
+        # the ACC's multi-rate scheduler runs the slower loops every n-th current-loop tick
+        for slow in ("speed_rate", "position_rate"):
+            ratio = self.current_rate / getattr(self, slow)
+            if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+                raise FieldError(slow, getattr(self, slow), f"current_rate / {slow} = "
+                                 f"{ratio:g} must be a whole number (the multi-rate scheduler "
+                                 "runs the slower loops every n-th current-loop tick)")
         return self
 
 
@@ -385,6 +392,10 @@ def _problems_from(error: ValidationError, raw: dict[str, Any]) -> list[Problem]
     for item in error.errors():
         loc = [str(p) for p in item["loc"]]
         path = ".".join(loc)
+        cause = (item.get("ctx") or {}).get("error")
+        if isinstance(cause, FieldError):  # a cross-field rule that names its field
+            problems.append(Problem(".".join([*loc, cause.field]), cause.value, cause.rule))
+            continue
         rule = _RULES.get(item["type"])
         if rule is None:
             rule = item["msg"].removeprefix("Value error, ")
