@@ -99,10 +99,10 @@ def test_weak_only_fault_rejected_for_every_pole(p):
 
 @pytest.mark.parametrize("p", [-1e-3, -0.1, -1.0, -1e3, -1e5])
 def test_gain_threshold_does_not_depend_on_poles(p):
-    # y_b = f - 0.995 x, x' = -x + u + f: after removing u, R_f = (s + 0.005)/(s - p).
-    # Over the reference denominator s + 0.05 the gain ratio |R(0)| / ||R||_inf is 0.1,
-    # whatever p (the filter's own ratio is 0.005/|p| for |p| >= 0.005)
-    G = ct.ss([[-1.0]], [[1.0, 1.0, 0.0]], [[0.0], [-0.995]],
+    # y_b = f - 0.9 x, x' = -x + u + f: after removing u, R_f = (s + 0.1)/(s - p).
+    # Over the reference denominator s + 1 (the plant's slowest mode) the gain ratio
+    # |R(0)| / ||R||_inf is 0.1, whatever p (the filter's own ratio is 0.1/|p| for |p| >= 0.1)
+    G = ct.ss([[-1.0]], [[1.0, 1.0, 0.0]], [[0.0], [-0.9]],
               [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]], inputs=["u", "f", "d"],
               outputs=["y_a", "y_b"])
     m = fdimodset(G, controls=["u"], faults=["f"], disturbances=["d"])
@@ -110,7 +110,7 @@ def test_gain_threshold_does_not_depend_on_poles(p):
     assert info.S.astype(int).tolist() == [[1]]
     np.testing.assert_allclose(np.linalg.eigvals(Q.sys.A), [p], rtol=1e-8)
     dc = abs(complex(eval_sys(R.sys, 0.0)[0, 0]))
-    assert dc == pytest.approx(min(1.0, 0.005 / abs(p)), rel=1e-6)  # unit peak gain
+    assert dc == pytest.approx(min(1.0, 0.1 / abs(p)), rel=1e-6)  # unit peak gain
     assert fdigenspec(m, fd_freq=0.0, poles=[p]).tolist() == [[1]]
     assert fdisspec(R, 0.0, fd_gain_tol=0.09)[0, 0]
     assert not fdisspec(R, 0.0, fd_gain_tol=0.11)[0, 0]
@@ -146,3 +146,24 @@ def test_pole_nullspace_dimension_does_not_depend_on_poles(tvc1):
                 d = np.prod([(s + 1e3) / P.scale] * eta)  # w = n / d(s/scale)
                 assert np.linalg.norm(w * d - n) <= 1e-8 * np.linalg.norm(n)
                 assert np.linalg.norm(w @ S) <= 1e-9 * np.linalg.norm(S) * np.linalg.norm(w)
+
+
+@pytest.mark.parametrize("p", [-1e-3, -1.0, -1e5])
+def test_gain_threshold_on_the_plant_scale_not_on_a_fixed_reference(p):
+    # R_f = (s + 0.005)/(s - p) (y_b = f - 0.995 x, plant mode -1): on the plant's own scale
+    # the DC response is 0.5 % of the response above 1 rad/s, so with fd_gain_tol = 0.01 the
+    # fault is not strongly detected at 0, whatever the poles; the reference denominator at
+    # the old fixed root -0.05 had made it 10 % (it emphasised DC by (1/0.05)^eta)
+    G = ct.ss([[-1.0]], [[1.0, 1.0, 0.0]], [[0.0], [-0.995]],
+              [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]], inputs=["u", "f", "d"],
+              outputs=["y_a", "y_b"])
+    m = fdimodset(G, controls=["u"], faults=["f"], disturbances=["d"])
+    with pytest.raises(FDISynthesisError) as exc:
+        efdsyn(m, poles=[p], fd_freq=0.0)
+    got = float(re.search(r"found is ([0-9.eE+-]+) ", str(exc.value)).group(1))
+    assert got == pytest.approx(0.005, rel=1e-2)
+    Q, R, info = efdsyn(m, poles=[p], fd_freq=0.0, fd_gain_tol=0.004)
+    assert info.S.astype(int).tolist() == [[1]]
+    assert fdisspec(R, 0.0, fd_gain_tol=0.004)[0, 0]
+    assert not fdisspec(R, 0.0, fd_gain_tol=0.006)[0, 0]
+    assert fdigenspec(m, fd_freq=0.0, poles=[p]).shape == (0, 1)

@@ -375,6 +375,39 @@ def plant_points(A, dt, ks=range(-2, 3)) -> np.ndarray:
     return np.array([(0.37 + 1.0j) * wc * 10.0**k for k in ks])
 
 
+def reference_pole(pr: PreparedModel) -> float:
+    """Root of the reference denominator of the strong-detection gain test (all its roots).
+
+    The plant's slowest mode: continuous time ``-w_min``, ``w_min`` the smallest ``|eig A|``
+    that is not zero by the tolerance rule (``|p| > rtol ||A||``, default ``rtol``); discrete
+    time ``exp(-w_min)`` with ``w_min`` the smallest ``|log z|`` over the eigenvalues away from
+    ``0`` and ``1`` (the rate per sample), clipped to ``pi``. Without such a mode: ``-1``
+    (``exp(-1)``). Scaling time (``A``, ``B`` and the test frequencies by ``a``) scales this
+    root by ``a``, so the verdicts are invariant; the fixed default ``sdeg`` (-0.05) used
+    before was not, and made every frequency above it look attenuated by
+    ``(0.05 / w)^eta`` (Yuan's plant at 1 rad/s, issue 10).
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np
+    >>> from tvcfdi.fdi import fdimodset
+    >>> G = ct.ss(np.diag([-1.0, -100.0]), np.ones((2, 1)), np.eye(2), 0.0)
+    >>> round(reference_pole(prepare(fdimodset(G, faults_sen=[0, 1]))), 6)
+    -1.0
+    """
+    ev = np.linalg.eigvals(pr.A) if pr.n else np.zeros(0, dtype=complex)
+    zero = TolerancePolicy().threshold(float(np.linalg.norm(pr.A, 2)) if pr.n else 0.0,
+                                       max(pr.n, 1))
+    if not is_discrete(pr.dt):
+        mags = np.abs(ev)[np.abs(ev) > zero]
+        return -float(mags.min()) if mags.size else -1.0
+    ev = ev[(np.abs(ev) > zero) & (np.abs(ev - 1.0) > zero)]
+    if ev.size == 0:
+        return float(np.exp(-1.0))
+    wd = float(np.abs(np.log(ev.astype(complex))).min())
+    return float(np.exp(-min(wd, np.pi)))
+
+
 def plant_scale(pr: PreparedModel) -> float:
     """Frequency scale of the (equilibrated) plant, see :func:`freq_scale`.
 

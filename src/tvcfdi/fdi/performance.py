@@ -171,12 +171,11 @@ def fdisspec(R, freq=0.0, fd_tol: float = DEFAULTS.fd_tol,
       ``ref_w``/``ref_g``): ``R_ij = n_ij / d`` with ``d`` the denominator of
       the requested poles; the test is made on the *reference* internal form
       ``Rref_ij = n_ij / dref`` with the same numerator and all poles at the
-      default stability degree (−0.05, or 0.95 discrete):
+      plant's slowest mode (:func:`tvcfdi.fdi.pencils.reference_pole`):
       ``|Rref_ij(jw)| >= fd_gain_tol * peak(Rref_ij)``
-      (:func:`strong_gains`). This is Varga's convention
-      (his tools judge strong detectability on the nullspace basis stabilised
-      with the default ``sdeg``, whatever ``poles`` is), so the decision does
-      not depend on the requested poles or ``sdeg``. For ``minimal=False`` the
+      (:func:`strong_gains`), so the decision does not depend on the requested
+      poles or ``sdeg`` and is judged on the plant's own time scale (not on a fixed
+      reference root). For ``minimal=False`` the
       reference is the filter itself;
     * otherwise (a plain system): ``|R_ij(jw)| >= fd_gain_tol * peak(R_ij)``.
 

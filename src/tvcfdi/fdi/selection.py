@@ -21,7 +21,7 @@ from tvcfdi.lti.nullspace import PolyNullspace, pole_nullspace, poly_constraint,
 from tvcfdi.lti.ss import eval_ss, peak_gain
 from tvcfdi.lti.tolerance import TolerancePolicy
 
-from .pencils import DecouplingPencil, check_poles, default_sdeg, pole_list, series
+from .pencils import DecouplingPencil, check_poles, pole_list, reference_pole, series
 
 #: acceptance of a combination ``h``: for every requested fault ``j`` its response must be
 #: at least this fraction of the solution space's own (``||h V_j|| >= 1e-3 ||V_j||`` over the
@@ -63,11 +63,13 @@ def _row_peak(Aw, Bw, cw, dw, P: DecouplingPencil, j: int) -> float:
     return safe_peak(*series(Aw, Bw, cw, dw, P.A_uc, P.H, P.Fc[:, j], P.Fuc[:, j]), P.pr.dt)
 
 
-def _ref_poles(eta: int, dt) -> list[float]:
-    """Reference denominator of the strong-detection gain test: all roots at the
-    default stability degree (as Varga's tools, which judge strong detectability on
-    the nullspace basis stabilised with the default ``sdeg``, whatever ``poles``)."""
-    return [default_sdeg(dt)] * eta
+def _ref_poles(eta: int, P: DecouplingPencil) -> list[float]:
+    """Reference denominator of the strong-detection gain test: all ``eta`` roots at the
+    plant's own frequency scale (:func:`tvcfdi.fdi.pencils.reference_pole`), whatever
+    ``poles`` or ``sdeg`` is, so that the verdict depends on the numerator and on the plant
+    alone (a fixed root such as the default ``sdeg`` -0.05 would make every frequency above
+    0.05 rad/s look attenuated by ``(0.05 / w)^eta``)."""
+    return [reference_pole(P.pr)] * eta
 
 
 def _w_eval(L, c, betas, deltas, lam) -> np.ndarray:
@@ -114,7 +116,7 @@ def solution_values(sol, P: DecouplingPencil, lams):
         V[:, :, k] = _n_eval(sol, lam) @ P.g_at(lam)
     if getattr(sol, "coefs", None) is not None:
         eta = sol.coefs.shape[1] - 1
-        ref = PolyNullspace(sol.coefs, sol.scale).realize(_ref_poles(eta, P.pr.dt))
+        ref = PolyNullspace(sol.coefs, sol.scale).realize(_ref_poles(eta, P))
     else:
         ref = sol
     Sv = np.zeros((sol.dim, P.Fc.shape[1], len(lams)), dtype=complex)
