@@ -704,6 +704,19 @@ def _put8(a, b, o, v):
         a[b, o + i] = v[i]
 
 
+@njit(cache=True, inline="always")
+def _constants(C, b):
+    """Row ``b`` of ``C (n, N_DERIVED)`` as a tuple: the batched stages pass it to the inlined
+    right-hand side instead of the view ``C[b]``, whose reference counting (two atomic calls
+    per view) cost more than the stage itself; only the entries read are loaded."""
+    return (C[b, 0], C[b, 1], C[b, 2], C[b, 3], C[b, 4], C[b, 5], C[b, 6], C[b, 7], C[b, 8],
+            C[b, 9], C[b, 10], C[b, 11], C[b, 12], C[b, 13], C[b, 14], C[b, 15], C[b, 16],
+            C[b, 17], C[b, 18], C[b, 19], C[b, 20], C[b, 21], C[b, 22], C[b, 23], C[b, 24],
+            C[b, 25], C[b, 26], C[b, 27], C[b, 28], C[b, 29], C[b, 30], C[b, 31], C[b, 32],
+            C[b, 33], C[b, 34], C[b, 35], C[b, 36], C[b, 37], C[b, 38], C[b, 39], C[b, 40],
+            C[b, 41], C[b, 42], C[b, 43])
+
+
 @njit(cache=True)
 def step_batch_prepared(X, V_D, V_Q, LOAD, C, h, n_sub, W):
     """:func:`step_prepared` for every run of a batch: ``X (n, N_STATES)`` in place, the
@@ -738,7 +751,7 @@ def step_batch_prepared(X, V_D, V_Q, LOAD, C, h, n_sub, W):
                 continue
             xs = _row8(X, b, 0)
             k1, _, _, _, _, _ = _rhs_inline(xs, W[b, BW_D], False, W[b, BW_VD], W[b, BW_VQ],
-                                            LOAD[b], C[b], False)
+                                            LOAD[b], _constants(C, b), False)
             _put8(W, b, BW_X, xs)
             _put8(W, b, BW_K1, k1)
             _put8(W, b, BW_Y, _axpy(xs, h2, k1))
@@ -747,7 +760,7 @@ def step_batch_prepared(X, V_D, V_Q, LOAD, C, h, n_sub, W):
                 continue
             y2 = _row8(W, b, BW_Y)
             k2, _, _, _, _, _ = _rhs_inline(y2, W[b, BW_D], False, W[b, BW_VD], W[b, BW_VQ],
-                                            LOAD[b], C[b], False)
+                                            LOAD[b], _constants(C, b), False)
             W[b, BW_W2] = y2[3]
             _put8(W, b, BW_K2, k2)
             _put8(W, b, BW_Y, _axpy(_row8(W, b, BW_X), h2, k2))
@@ -756,7 +769,7 @@ def step_batch_prepared(X, V_D, V_Q, LOAD, C, h, n_sub, W):
                 continue
             y3 = _row8(W, b, BW_Y)
             k3, _, _, _, _, _ = _rhs_inline(y3, W[b, BW_D], False, W[b, BW_VD], W[b, BW_VQ],
-                                            LOAD[b], C[b], False)
+                                            LOAD[b], _constants(C, b), False)
             W[b, BW_W3] = y3[3]
             _put8(W, b, BW_K3, k3)
             _put8(W, b, BW_Y, _axpy(_row8(W, b, BW_X), h, k3))
@@ -771,7 +784,7 @@ def step_batch_prepared(X, V_D, V_Q, LOAD, C, h, n_sub, W):
             y4 = _row8(W, b, BW_Y)
             d = W[b, BW_D]
             k4, _, _, _, _, _ = _rhs_inline(y4, d, False, W[b, BW_VD], W[b, BW_VQ], LOAD[b],
-                                            C[b], False)
+                                            _constants(C, b), False)
             xs = _row8(W, b, BW_X)
             xn = _combine8(xs, h6, _row8(W, b, BW_K1), _row8(W, b, BW_K2),
                            _row8(W, b, BW_K3), k4)
@@ -915,6 +928,23 @@ def compliance_force_prepared(x, c):
             + c[C_CS] * (c[C_LG] * x[3] - c[C_LA] * x[1]))
 
 
+@njit(cache=True, inline="always")
+def compliance_force_row(X, C, b):
+    """:func:`compliance_force_prepared` of run ``b``: ``X (n, N_STATES)``, ``C (n,
+    N_DERIVED)`` (no view: the batched loop)."""
+    if C[b, C_COMPLIANT] != 0.0:
+        f = (C[b, C_KR] * (X[b, 6] - C[b, C_LA] * X[b, 0])
+             + C[b, C_CR] * (X[b, 7] - C[b, C_LA] * X[b, 1]))
+    else:
+        f = (C[b, C_KS] * (C[b, C_LG] * X[b, 2] - C[b, C_LA] * X[b, 0])
+             + C[b, C_CS] * (C[b, C_LG] * X[b, 3] - C[b, C_LA] * X[b, 1]))
+    # both arrays used after the two paths: numba then releases them once, without the two
+    # atomic reference-count calls per array it pays when each path releases its own
+    _ = X.size
+    _ = C.size
+    return f
+
+
 @njit(cache=True)
 def stroke(x, p):
     """The stroke the LVDT measures [m]: the nut and rod position (L_g theta_m without
@@ -990,6 +1020,20 @@ def vehicle_load(beta, a_x, a_z, pitch_accel, offset_torque, p):
     ``pitch_accel``: the vehicle's angular acceleration [rad/s^2]; ``offset_torque``: thrust
     offset and other torques (T e + M_other). Pass it with ``load_at="nozzle"``.
     """
-    jg = p[P_J_E] + p[P_M_E] * p[P_L_E] ** 2
-    return (-jg * pitch_accel - p[P_M_E] * p[P_L_E] * (a_z * math.cos(beta) + a_x * math.sin(beta))
+    return _vehicle_load(beta, a_x, a_z, pitch_accel, offset_torque, p[P_J_E], p[P_M_E],
+                         p[P_L_E])
+
+
+@njit(cache=True, inline="always")
+def _vehicle_load(beta, a_x, a_z, pitch_accel, offset_torque, j_e, m_e, l_e):
+    jg = j_e + m_e * l_e ** 2
+    return (-jg * pitch_accel - m_e * l_e * (a_z * math.cos(beta) + a_x * math.sin(beta))
             + offset_torque)
+
+
+@njit(cache=True, inline="always")
+def vehicle_load_row(beta, a_x, a_z, pitch_accel, offset_torque, P, b):
+    """:func:`vehicle_load` with the packed parameters of run ``b`` of ``P (n,
+    N_PLANT_PARAMS)`` (no view: the batched loop)."""
+    return _vehicle_load(beta, a_x, a_z, pitch_accel, offset_torque, P[b, P_J_E], P[b, P_M_E],
+                         P[b, P_L_E])

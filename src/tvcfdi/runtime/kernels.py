@@ -69,6 +69,7 @@ __all__ = [
     "isolate_index", "monitor_run", "tree_dot", "tree_sum", "decision_step_none",
     "decision_step_lowpass", "decision_step_rms", "decision_step_rms_wide", "decision_variant",
     "VARIANT_NONE", "VARIANT_LOWPASS", "VARIANT_RMS", "VARIANT_RMS_WIDE", "NARROW",
+    "monitor_rows",
 ]
 
 #: Evaluation filter codes (``cfg[C_FILTER]``).
@@ -112,31 +113,75 @@ def _dot_block(a, b, lo, n):
         res = 0.0
         for j in range(lo, lo + n):
             res += a[j] * b[j]
-        return res
-    r0 = a[lo] * b[lo]
-    r1 = a[lo + 1] * b[lo + 1]
-    r2 = a[lo + 2] * b[lo + 2]
-    r3 = a[lo + 3] * b[lo + 3]
-    r4 = a[lo + 4] * b[lo + 4]
-    r5 = a[lo + 5] * b[lo + 5]
-    r6 = a[lo + 6] * b[lo + 6]
-    r7 = a[lo + 7] * b[lo + 7]
-    j = lo + _UNROLL
-    stop = lo + n - n % _UNROLL
-    while j < stop:
-        r0 += a[j] * b[j]
-        r1 += a[j + 1] * b[j + 1]
-        r2 += a[j + 2] * b[j + 2]
-        r3 += a[j + 3] * b[j + 3]
-        r4 += a[j + 4] * b[j + 4]
-        r5 += a[j + 5] * b[j + 5]
-        r6 += a[j + 6] * b[j + 6]
-        r7 += a[j + 7] * b[j + 7]
-        j += _UNROLL
-    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    while j < lo + n:
-        res += a[j] * b[j]
-        j += 1
+    else:
+        r0 = a[lo] * b[lo]
+        r1 = a[lo + 1] * b[lo + 1]
+        r2 = a[lo + 2] * b[lo + 2]
+        r3 = a[lo + 3] * b[lo + 3]
+        r4 = a[lo + 4] * b[lo + 4]
+        r5 = a[lo + 5] * b[lo + 5]
+        r6 = a[lo + 6] * b[lo + 6]
+        r7 = a[lo + 7] * b[lo + 7]
+        j = lo + _UNROLL
+        stop = lo + n - n % _UNROLL
+        while j < stop:
+            r0 += a[j] * b[j]
+            r1 += a[j + 1] * b[j + 1]
+            r2 += a[j + 2] * b[j + 2]
+            r3 += a[j + 3] * b[j + 3]
+            r4 += a[j + 4] * b[j + 4]
+            r5 += a[j + 5] * b[j + 5]
+            r6 += a[j + 6] * b[j + 6]
+            r7 += a[j + 7] * b[j + 7]
+            j += _UNROLL
+        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+        while j < lo + n:
+            res += a[j] * b[j]
+            j += 1
+    # a use of every array after both paths: without it numba releases them on
+    # each path and pays two atomic reference-count calls per array and call
+    _ = a.size
+    _ = b.size
+    return res
+
+
+@njit(**_INLINE)
+def _dot_row(A, i, b, lo, n):
+    """:func:`_dot_block` of row ``i`` of ``A``: ``A[i, j] * b[j]`` (no row view: a view
+    costs two atomic reference-count calls, more than a short dot product)."""
+    if n < _UNROLL:
+        res = 0.0
+        for j in range(lo, lo + n):
+            res += A[i, j] * b[j]
+    else:
+        r0 = A[i, lo] * b[lo]
+        r1 = A[i, lo + 1] * b[lo + 1]
+        r2 = A[i, lo + 2] * b[lo + 2]
+        r3 = A[i, lo + 3] * b[lo + 3]
+        r4 = A[i, lo + 4] * b[lo + 4]
+        r5 = A[i, lo + 5] * b[lo + 5]
+        r6 = A[i, lo + 6] * b[lo + 6]
+        r7 = A[i, lo + 7] * b[lo + 7]
+        j = lo + _UNROLL
+        stop = lo + n - n % _UNROLL
+        while j < stop:
+            r0 += A[i, j] * b[j]
+            r1 += A[i, j + 1] * b[j + 1]
+            r2 += A[i, j + 2] * b[j + 2]
+            r3 += A[i, j + 3] * b[j + 3]
+            r4 += A[i, j + 4] * b[j + 4]
+            r5 += A[i, j + 5] * b[j + 5]
+            r6 += A[i, j + 6] * b[j + 6]
+            r7 += A[i, j + 7] * b[j + 7]
+            j += _UNROLL
+        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+        while j < lo + n:
+            res += A[i, j] * b[j]
+            j += 1
+    # a use of every array after both paths: without it numba releases them on
+    # each path and pays two atomic reference-count calls per array and call
+    _ = A.size
+    _ = b.size
     return res
 
 
@@ -147,31 +192,34 @@ def _sum_block(a, lo, n):
         res = 0.0
         for j in range(lo, lo + n):
             res += a[j]
-        return res
-    r0 = a[lo]
-    r1 = a[lo + 1]
-    r2 = a[lo + 2]
-    r3 = a[lo + 3]
-    r4 = a[lo + 4]
-    r5 = a[lo + 5]
-    r6 = a[lo + 6]
-    r7 = a[lo + 7]
-    j = lo + _UNROLL
-    stop = lo + n - n % _UNROLL
-    while j < stop:
-        r0 += a[j]
-        r1 += a[j + 1]
-        r2 += a[j + 2]
-        r3 += a[j + 3]
-        r4 += a[j + 4]
-        r5 += a[j + 5]
-        r6 += a[j + 6]
-        r7 += a[j + 7]
-        j += _UNROLL
-    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    while j < lo + n:
-        res += a[j]
-        j += 1
+    else:
+        r0 = a[lo]
+        r1 = a[lo + 1]
+        r2 = a[lo + 2]
+        r3 = a[lo + 3]
+        r4 = a[lo + 4]
+        r5 = a[lo + 5]
+        r6 = a[lo + 6]
+        r7 = a[lo + 7]
+        j = lo + _UNROLL
+        stop = lo + n - n % _UNROLL
+        while j < stop:
+            r0 += a[j]
+            r1 += a[j + 1]
+            r2 += a[j + 2]
+            r3 += a[j + 3]
+            r4 += a[j + 4]
+            r5 += a[j + 5]
+            r6 += a[j + 6]
+            r7 += a[j + 7]
+            j += _UNROLL
+        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+        while j < lo + n:
+            res += a[j]
+            j += 1
+    # a use of every array after both paths: without it numba releases them on
+    # each path and pays two atomic reference-count calls per array and call
+    _ = a.size
     return res
 
 
@@ -262,9 +310,9 @@ def generator_step_narrow(M, n_x, x, z, r, work):
     for j in range(n_v - n_x):
         work[n_x + j] = z[j]
     for i in range(n_x):
-        x[i] = 0.0 + _dot_block(M[i], work, 0, n_v)
+        x[i] = 0.0 + _dot_row(M, i, work, 0, n_v)
     for i in range(M.shape[0] - n_x):
-        r[i] = 0.0 + _dot_block(M[n_x + i], work, 0, n_v)
+        r[i] = 0.0 + _dot_row(M, n_x + i, work, 0, n_v)
 
 
 @njit(**_KERNEL)
@@ -572,30 +620,35 @@ def isolate_index(S, alarms, candidates):
     for i in range(n_r):
         if alarms[i]:
             alarmed = True
-    if not alarmed:
-        return ISOLATE_NONE
-    exact = False
-    for j in range(n_f):
-        equal = True
-        for i in range(n_r):
-            if S[i, j] != alarms[i]:
-                equal = False
-        candidates[j] = equal
-        exact = exact or equal
-    if not exact:
+    verdict = ISOLATE_NONE
+    if alarmed:
+        exact = False
         for j in range(n_f):
-            covers = True
+            equal = True
             for i in range(n_r):
-                if alarms[i] and not S[i, j]:
-                    covers = False
-            candidates[j] = covers
-    found = ISOLATE_UNISOLABLE
-    count = 0
-    for j in range(n_f):
-        if candidates[j]:
-            count += 1
-            found = j
-    return found if count == 1 else ISOLATE_UNISOLABLE
+                if S[i, j] != alarms[i]:
+                    equal = False
+            candidates[j] = equal
+            exact = exact or equal
+        if not exact:
+            for j in range(n_f):
+                covers = True
+                for i in range(n_r):
+                    if alarms[i] and not S[i, j]:
+                        covers = False
+                candidates[j] = covers
+        found = ISOLATE_UNISOLABLE
+        count = 0
+        for j in range(n_f):
+            if candidates[j]:
+                count += 1
+                found = j
+        verdict = found if count == 1 else ISOLATE_UNISOLABLE
+    # every array used after both paths (one release, no reference counting per call)
+    _ = S.size
+    _ = alarms.size
+    _ = candidates.size
+    return verdict
 
 
 @njit(**_INLINE)
@@ -610,3 +663,84 @@ def isolate_exact(S, alarms):
         if equal:
             return True
     return False
+
+
+# --------------------------------------------------------------------------- batches of runs
+
+
+@njit(**_INLINE)
+def _row_in(b, Z, XF, DSTATE, z, x, state):
+    """Run ``b``'s input sample, filter state and decision state into the 1-D scratch."""
+    for j in range(z.shape[0]):
+        z[j] = Z[b, j]
+    for j in range(x.shape[0]):
+        x[j] = XF[b, j]
+    for j in range(state.shape[0]):
+        state[j] = DSTATE[b, j]
+
+
+@njit(**_INLINE)
+def _row_out(b, XF, DSTATE, R, ALARMS, x, state, r, alarms):
+    """The scratch back into run ``b``'s rows (states, residuals, alarms)."""
+    for j in range(x.shape[0]):
+        XF[b, j] = x[j]
+    for j in range(state.shape[0]):
+        DSTATE[b, j] = state[j]
+    for j in range(r.shape[0]):
+        R[b, j] = r[j]
+        ALARMS[b, j] = alarms[j]
+
+
+@njit(**_KERNEL)
+def monitor_rows(M, n_x, cfg, S, Z, XF, DSTATE, R, ALARMS, ISO, x, z, r, work, state, e,
+                 exceed, alarms, candidates):
+    """One sample of the bank and its decision logic for every run of a batch (a row each).
+
+    ``Z (n_b, n_z)`` the runs' input samples; their filter states ``XF (n_b, n_x)`` and
+    decision states ``DSTATE (n_b, decision_state_size(cfg))`` advance in place; the
+    residuals, alarms and isolation verdicts go to ``R``, ``ALARMS (n_b, n_r)`` and ``ISO
+    (n_b,)``. ``x, z, r, work, state, e, exceed, alarms, candidates`` are one run's 1-D
+    scratch. The same bits as :func:`generator_step` and :func:`decision_step` run by run.
+
+    The closed-loop simulator calls it once per bank sample. The variant is chosen once per
+    call, outside the loop over the runs: chosen per run inside it, every inlined step would
+    take and release its array arguments on its own branch, two atomic reference-count calls
+    per array and run (about 100 ns a sample for this bank, more than the bank's arithmetic).
+    """
+    n_b = Z.shape[0]
+    v = decision_variant(cfg)
+    if M.shape[1] > _BLOCK:  # wide banks: the general steps
+        for b in range(n_b):
+            _row_in(b, Z, XF, DSTATE, z, x, state)
+            generator_step(M, n_x, x, z, r, work)
+            decision_step(cfg, state, r, e, exceed, alarms)
+            ISO[b] = isolate_index(S, alarms, candidates)
+            _row_out(b, XF, DSTATE, R, ALARMS, x, state, r, alarms)
+    elif v == VARIANT_NONE:
+        for b in range(n_b):
+            _row_in(b, Z, XF, DSTATE, z, x, state)
+            generator_step_narrow(M, n_x, x, z, r, work)
+            decision_step_none(cfg, state, r, e, exceed, alarms)
+            ISO[b] = isolate_index(S, alarms, candidates)
+            _row_out(b, XF, DSTATE, R, ALARMS, x, state, r, alarms)
+    elif v == VARIANT_LOWPASS:
+        for b in range(n_b):
+            _row_in(b, Z, XF, DSTATE, z, x, state)
+            generator_step_narrow(M, n_x, x, z, r, work)
+            decision_step_lowpass(cfg, state, r, e, exceed, alarms)
+            ISO[b] = isolate_index(S, alarms, candidates)
+            _row_out(b, XF, DSTATE, R, ALARMS, x, state, r, alarms)
+    elif v == VARIANT_RMS:
+        for b in range(n_b):
+            _row_in(b, Z, XF, DSTATE, z, x, state)
+            generator_step_narrow(M, n_x, x, z, r, work)
+            decision_step_rms(cfg, state, r, e, exceed, alarms)
+            ISO[b] = isolate_index(S, alarms, candidates)
+            _row_out(b, XF, DSTATE, R, ALARMS, x, state, r, alarms)
+    else:
+        for b in range(n_b):
+            _row_in(b, Z, XF, DSTATE, z, x, state)
+            generator_step_narrow(M, n_x, x, z, r, work)
+            decision_step_rms_wide(cfg, state, r, e, exceed, alarms)
+            ISO[b] = isolate_index(S, alarms, candidates)
+            _row_out(b, XF, DSTATE, R, ALARMS, x, state, r, alarms)

@@ -82,8 +82,6 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
     dt = gains[0, law.G_CURRENT_DT]
     h = dt / n_sub
     speed_div = divisors[M_OMEGA]
-    narrow = n_v <= fdi.NARROW
-    variant = fdi.decision_variant(cfg)
     # per-run state, one row per run (allocated once)
     X = x0.copy()
     C = np.empty((n_runs, plant.N_DERIVED))
@@ -108,16 +106,26 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
     W = np.zeros((n_runs, plant.BATCH_WORK))
     XF = np.zeros((n_runs, n_x))
     Z = np.zeros((n_runs, n_z))
-    z_rest = np.zeros(n_z)
     R = np.zeros((n_runs, n_r))
-    WORK = np.zeros((n_runs, n_v))
-    DSTATE = np.zeros((n_runs, fdi.decision_state_size(cfg)))
+    n_d = fdi.decision_state_size(cfg)
+    DSTATE = np.zeros((n_runs, n_d))
     for b in range(n_runs):
         fdi.decision_init(cfg, DSTATE[b])
-    E = np.zeros((n_runs, n_r))
-    EXCEED = np.zeros((n_runs, n_r), dtype=np.bool_)
     ALARMS = np.zeros((n_runs, n_r), dtype=np.bool_)
-    CAND = np.zeros((n_runs, S.shape[1]), dtype=np.bool_)
+    # 1-D scratch of one run's law and bank (copied from and back to the rows above)
+    g1 = np.zeros(law.GAINS_SIZE)
+    acc1 = np.zeros(law.ACC_STATE_SIZE)
+    volts1 = np.zeros(2)
+    xf1 = np.zeros(n_x)
+    z1 = np.zeros(n_z)
+    z_rest = np.zeros(n_z)
+    r1 = np.zeros(n_r)
+    work1 = np.zeros(n_v)
+    dstate1 = np.zeros(n_d)
+    e1 = np.zeros(n_r)
+    exceed1 = np.zeros(n_r, dtype=np.bool_)
+    alarms1 = np.zeros(n_r, dtype=np.bool_)
+    cand1 = np.zeros(S.shape[1], dtype=np.bool_)
     ISO = np.full(n_runs, fdi.ISOLATE_NONE, dtype=np.int64)
     # which sensors of which run have a fault (the others skip the fault loop)
     FAULTED = np.zeros((n_runs, N_MEASURED), dtype=np.bool_)
@@ -139,7 +147,7 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
             TRUTH[b, M_Y_A] = X[b, layout.X_NUT]   # plant.stroke: the nut position
             TRUTH[b, M_I_Q] = X[b, layout.I_Q]
             TRUTH[b, M_I_D] = X[b, layout.I_D]
-            TRUTH[b, M_F_E] = plant.compliance_force_prepared(X[b], C[b])
+            TRUTH[b, M_F_E] = plant.compliance_force_row(X, C, b)
             state = RNG[b]
             for s in range(N_MEASURED):
                 if not due[s]:
@@ -160,41 +168,38 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
         row = min(k // n_command, n_cmd - 1)
         beta_cmd = scenario[row, 0]
         for b in range(n_runs):
-            g = gains[b]
-            acc = ACC[b]
-            STROKE[b] = law.shape_command(acc, g, beta_cmd)
-            law.acc_tick(acc, g, STROKE[b], MEAS[b, M_Y_A], MEAS[b, M_OMEGA], MEAS[b, M_I_Q],
-                         MEAS[b, M_I_D], VOLTS[b])
+            # the law on 1-D scratch copies of the run's rows (a view costs two atomic
+            # reference-count calls, more than copying the 32 numbers)
+            for j in range(law.GAINS_SIZE):
+                g1[j] = gains[b, j]
+            for j in range(law.ACC_STATE_SIZE):
+                acc1[j] = ACC[b, j]
+            STROKE[b] = law.shape_command(acc1, g1, beta_cmd)
+            law.acc_tick(acc1, g1, STROKE[b], MEAS[b, M_Y_A], MEAS[b, M_OMEGA], MEAS[b, M_I_Q],
+                         MEAS[b, M_I_D], volts1)
+            for j in range(law.ACC_STATE_SIZE):
+                ACC[b, j] = acc1[j]
+            VOLTS[b, 0] = volts1[0]
+            VOLTS[b, 1] = volts1[1]
         # 3. the FDI bank on the measurements and the commanded v_q
         fdi_due = fdi_phase == 0
         fdi_phase = fdi_phase + 1 if fdi_phase + 1 < fdi_div else 0
         if fdi_on and fdi_due:
             for b in range(n_runs):
-                z = Z[b]
                 for j in range(n_z):
-                    z[j] = VOLTS[b, 1] if z_index[j] < 0 else MEAS[b, z_index[j]]
-                if k == 0:
-                    # the plant starts at rest under the voltage held before the run (0 V),
-                    # not under the ACC's first output: start the filters there
+                    Z[b, j] = VOLTS[b, 1] if z_index[j] < 0 else MEAS[b, z_index[j]]
+            if k == 0:
+                # the plant starts at rest under the voltage held before the run (0 V), not
+                # under the ACC's first output: start the filters there
+                for b in range(n_runs):
                     for j in range(n_z):
-                        z_rest[j] = 0.0 if z_index[j] < 0 else z[j]
-                    fdi.generator_init(P, z_rest, XF[b])
-                # the bank's width and the evaluation filter are fixed for the run: the
-                # inlined variants, chosen by predictable branches (no call per sample)
-                if narrow:
-                    fdi.generator_step_narrow(M, n_x, XF[b], z, R[b], WORK[b])
-                else:
-                    fdi.generator_step(M, n_x, XF[b], z, R[b], WORK[b])
-                if variant == fdi.VARIANT_NONE:
-                    fdi.decision_step_none(cfg, DSTATE[b], R[b], E[b], EXCEED[b], ALARMS[b])
-                elif variant == fdi.VARIANT_LOWPASS:
-                    fdi.decision_step_lowpass(cfg, DSTATE[b], R[b], E[b], EXCEED[b], ALARMS[b])
-                elif variant == fdi.VARIANT_RMS:
-                    fdi.decision_step_rms(cfg, DSTATE[b], R[b], E[b], EXCEED[b], ALARMS[b])
-                else:
-                    fdi.decision_step_rms_wide(cfg, DSTATE[b], R[b], E[b], EXCEED[b],
-                                               ALARMS[b])
-                ISO[b] = fdi.isolate_index(S, ALARMS[b], CAND[b])
+                        z_rest[j] = 0.0 if z_index[j] < 0 else Z[b, j]
+                    fdi.generator_init(P, z_rest, xf1)
+                    for j in range(n_x):
+                        XF[b, j] = xf1[j]
+            # every run's sample, the bank's variant chosen once (runtime.kernels.monitor_rows)
+            fdi.monitor_rows(M, n_x, cfg, S, Z, XF, DSTATE, R, ALARMS, ISO, xf1, z1, r1, work1,
+                             dstate1, e1, exceed1, alarms1, cand1)
         # 4. inverter (computation delay) and plant
         direct = scenario[row, 4]
         vehicle = np.isnan(direct)
@@ -205,8 +210,8 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
             else:
                 AD[b], AQ[b] = VOLTS[b, 0], VOLTS[b, 1]
             if vehicle:
-                LOAD[b] = plant.vehicle_load(X[b, layout.BETA], scenario[row, 1],
-                                             scenario[row, 2], scenario[row, 3], 0.0, p[b])
+                LOAD[b] = plant.vehicle_load_row(X[b, layout.BETA], scenario[row, 1],
+                                                 scenario[row, 2], scenario[row, 3], 0.0, p, b)
             else:
                 LOAD[b] = direct
         record = rec_phase == 0

@@ -140,6 +140,7 @@ def apply_faults(sensor: int, value: float, tick: int, dt: float, faults: np.nda
 
     ``memory[j]`` keeps fault ``j``'s stuck value (NaN until its onset).
     """
-    value, rng[0] = faults_scalar(sensor, value, tick, dt, faults.reshape((1, faults.shape[0], faults.shape[1])),
-                                  0, n_faults, memory.reshape((1, memory.size)), rng[0])
+    table = faults.reshape((1, faults.shape[0], faults.shape[1]))
+    value, rng[0] = faults_scalar(sensor, value, tick, dt, table, 0, n_faults,
+                                  memory.reshape((1, memory.size)), rng[0])
     return value
