@@ -29,12 +29,14 @@ used for the verification in :mod:`tvcfdi.fdi.performance` (shared with
 
 from __future__ import annotations
 
+import warnings
+
 import control as ct
 import numpy as np
 
 from tvcfdi.lti.nullspace import observable_pair, pole_nullspace
 from tvcfdi.lti.pencil import glnull, pencil_rank
-from tvcfdi.lti.ss import eval_ss, freq_point, glcf, minreal
+from tvcfdi.lti.ss import eval_ss, freq_point, glcf, minimal_part, minreal
 from tvcfdi.lti.threads import single_blas_thread
 from tvcfdi.lti.tolerance import TolerancePolicy
 
@@ -49,6 +51,7 @@ from .pencils import (
     check_poles,
     decoupling_pencil,
     default_sdeg,
+    is_discrete,
     plant_points,
     pole_list,
     prepare,
@@ -225,6 +228,15 @@ def _design(
     BQ, DQ = (Bw @ Tq) * sq, (Dw @ Tq) * sq
     sr = pr.col_scale[cols_in]
     BR, DR = BR * sr, DR * sr
+    eta_q = AQ.shape[0] // max(CQ.shape[0], 1) if minimal or simple else AQ.shape[0]
+    stab = _stabilize_rows(AR, np.hstack([np.vstack([BQ, np.zeros((nuc, BQ.shape[1]))]), BR]),
+                           CR, np.hstack([DQ, DR]), BQ.shape[1], tol, pr.dt,
+                           _stabilizing_pole(eta_q, poles, sdeg, pr.dt))
+    if stab is not None:
+        # Varga's stable internal form: [Q R] <- M [Q R] (M stable, its zeros at the poles
+        # of R on or right of the boundary); Q gets those states, R none of its unstable ones
+        (AQ, BQ, CQ, DQ), (AR, BR, CR, DR), Mrows = stab
+        wref = _fold_factor(wref, Mrows)
     # normalisation: largest fault-channel peak gain of each row = 1
     for k in range(CQ.shape[0]):
         g = 0.0
@@ -242,6 +254,107 @@ def _design(
     mf = len(pr.ifa)
     ref = (wref, (P.A_uc, P.H, b_c[:, :mf] * sr[:mf], b_uc[:, :mf] * sr[:mf]))
     return (Aq_m, Bq_m, Cq_m, Dq_m), (Ar_m, Br_m, Cr_m, Dr_m), degs, h, tcond, ref
+
+
+def _stabilizing_pole(eta: int, poles, sdeg, dt) -> float:
+    """Pole given to the modes moved by :func:`_stabilize_rows`: the next one of the pole list
+    after the filter's own ``eta`` (``sdeg``, else the last real requested pole, else the
+    default stability degree), real part only."""
+    return float(np.real(pole_list(eta + 1, poles, sdeg, dt)[-1]))
+
+
+def _margin(A, ref: float, tol: TolerancePolicy) -> float:
+    """Distance from the boundary below which a pole counts as on it (the rank rule's
+    threshold relative to ``ref``, the norm of the whole joint realisation)."""
+    return tol.threshold(max(ref, float(np.linalg.norm(A, 2)) if A.size else 0.0),
+                         max(A.shape[0], 1))
+
+
+def _outside(A, dt, thr: float) -> np.ndarray:
+    """Eigenvalues of ``A`` strictly outside the stability boundary (by more than ``thr``)."""
+    ev = np.linalg.eigvals(A) if A.shape[0] else np.zeros(0, dtype=complex)
+    if is_discrete(dt):
+        return ev[np.abs(ev) > 1.0 + thr]
+    return ev[ev.real > thr]
+
+
+def _stabilize_rows(A, B, C, D, nq: int, tol: TolerancePolicy, dt, target: float):
+    """Left coprime factor of every row of the joint realisation ``[Q R] = (A, B, C, D)``.
+
+    ``B``/``D`` columns: the ``nq`` inputs of ``Q`` then those of ``R``. For each row whose
+    minimal realisation (orthogonal, :func:`tvcfdi.lti.ss.minimal_part`) has poles strictly
+    outside the stability boundary (by more than the rank rule's threshold), ``[Q_k R_k] =
+    m_k^{-1} [N_Qk N_Rk]`` by output injection (:func:`tvcfdi.lti.ss.glcf`, those poles moved
+    to ``target``), and the row is replaced by ``[N_Qk N_Rk] = m_k [Q_k R_k]``: ``m_k`` is a
+    stable scalar with zeros at the moved poles, so decoupling, the weak structure and the
+    strong structure at every real frequency are kept, and ``R`` has no unstable pole.
+    Poles *on* the boundary are left alone (see docs/fdi.md, Limitations). Returns ``None``
+    when no row needs it, else ``(Q, R, factors)`` with ``factors[k]`` the realisation of
+    ``m_k`` (``None`` for a row left alone).
+    """
+    ref = float(np.linalg.norm(A, 2)) if A.size else 0.0
+    rows, factors, changed = [], [], False
+    for k in range(C.shape[0]):
+        Am, Bm, Cm, Dm = minimal_part(A, B, C[[k]], D[[k]], tol)
+        thr = _margin(Am, ref, tol)
+        if Am.shape[0] and _outside(Am, dt, thr).size:
+            smarg = 1.0 + thr if is_discrete(dt) else thr
+            with warnings.catch_warnings():
+                # sb01bd's note on the size of the injection gain: the result is checked
+                # below and by the decoupling/structure checks of every returned filter
+                warnings.filterwarnings("ignore", message=r"(?s).*numerical stability condition")
+                (An, Bn, Cn, Dn), Mf, _ = glcf(Am, Bm, Cm, Dm, dt=dt, sdeg=target,
+                                               smarg=smarg)
+            if _outside(An, dt, thr).size:
+                raise FDINumericalError("the stabilisation of the internal form failed "
+                                        "(unstable poles remain)")
+            rows.append((An, Bn, Cn, Dn))
+            factors.append(Mf)
+            changed = True
+        else:
+            rows.append((Am, Bm, Cm, Dm))  # its minimal part: no mode it cannot see
+            factors.append(None)
+    if not changed:
+        return None
+    nx = [r[0].shape[0] for r in rows]
+    At = np.zeros((sum(nx), sum(nx)))
+    Bt = np.vstack([r[1] for r in rows]) if sum(nx) else np.zeros((0, B.shape[1]))
+    Ct = np.zeros((len(rows), sum(nx)))
+    pos = 0
+    for k, r in enumerate(rows):
+        At[pos:pos + nx[k], pos:pos + nx[k]] = r[0]
+        Ct[k, pos:pos + nx[k]] = r[2]
+        pos += nx[k]
+    Dt = np.vstack([r[3] for r in rows])
+    Q = minreal(At, Bt[:, :nq], Ct, Dt[:, :nq])
+    R = (At, Bt[:, nq:], Ct, Dt[:, nq:])
+    return Q, R, factors
+
+
+def _fold_factor(wref, factors):
+    """The reference rows ``wref`` (pencil coordinates) premultiplied by the row factors."""
+    Aw, Bw, Cw, Dw = wref
+    nw = Aw.shape[0]
+    blocks = []
+    for k, Mf in enumerate(factors):
+        if Mf is None:
+            blocks.append((Aw, Bw, Cw[[k]], Dw[[k]]))
+            continue
+        AM, BM, CM, DM = Mf
+        nm = AM.shape[0]
+        A = np.block([[Aw, np.zeros((nw, nm))], [BM @ Cw[[k]], AM]])
+        B = np.vstack([Bw, BM @ Dw[[k]]])
+        C = np.hstack([DM @ Cw[[k]], CM])
+        blocks.append((A, B, C, DM @ Dw[[k]]))
+    n = [b[0].shape[0] for b in blocks]
+    A = np.zeros((sum(n), sum(n)))
+    C = np.zeros((len(blocks), sum(n)))
+    pos = 0
+    for k, b in enumerate(blocks):
+        A[pos:pos + n[k], pos:pos + n[k]] = b[0]
+        C[k, pos:pos + n[k]] = b[2]
+        pos += n[k]
+    return A, np.vstack([b[1] for b in blocks]), C, np.vstack([b[3] for b in blocks])
 
 
 def _polish(A, B, C, D, M0, N0, steps: int = 2):
