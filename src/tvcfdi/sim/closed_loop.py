@@ -44,6 +44,20 @@ M_THETA, M_OMEGA, M_Y_A, M_I_Q, M_I_D, M_F_E = range(6)
 N_MEASURED = 6
 
 
+if law.GAINS_SIZE != 18:  # pragma: no cover - a development-time guard
+    raise ImportError("tvcfdi.sim.closed_loop._gains_row was written for 18 gains")
+
+
+@njit(cache=True, inline="always")
+def _gains_row(gains, b):
+    """Run ``b``'s gains as a tuple for the law's inlined functions, which index them only:
+    passed as an array, ``shape_command`` (its last read of the gains inside a branch) costs
+    two atomic reference-count calls per run and tick, more than the whole law."""
+    return (gains[b, 0], gains[b, 1], gains[b, 2], gains[b, 3], gains[b, 4], gains[b, 5],
+            gains[b, 6], gains[b, 7], gains[b, 8], gains[b, 9], gains[b, 10], gains[b, 11],
+            gains[b, 12], gains[b, 13], gains[b, 14], gains[b, 15], gains[b, 16], gains[b, 17])
+
+
 @njit(cache=True)
 def _true_values(x, p, c, out):
     out[M_THETA] = x[layout.THETA_M]
@@ -113,7 +127,6 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
         fdi.decision_init(cfg, DSTATE[b])
     ALARMS = np.zeros((n_runs, n_r), dtype=np.bool_)
     # 1-D scratch of one run's law and bank (copied from and back to the rows above)
-    g1 = np.zeros(law.GAINS_SIZE)
     acc1 = np.zeros(law.ACC_STATE_SIZE)
     volts1 = np.zeros(2)
     xf1 = np.zeros(n_x)
@@ -168,10 +181,9 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
         row = min(k // n_command, n_cmd - 1)
         beta_cmd = scenario[row, 0]
         for b in range(n_runs):
-            # the law on 1-D scratch copies of the run's rows (a view costs two atomic
-            # reference-count calls, more than copying the 32 numbers)
-            for j in range(law.GAINS_SIZE):
-                g1[j] = gains[b, j]
+            # the law on a 1-D scratch copy of the run's state and its gains as a tuple (a view
+            # costs two atomic reference-count calls, more than copying the numbers)
+            g1 = _gains_row(gains, b)
             for j in range(law.ACC_STATE_SIZE):
                 acc1[j] = ACC[b, j]
             STROKE[b] = law.shape_command(acc1, g1, beta_cmd)
