@@ -1,0 +1,92 @@
+"""Case study CS1_1 of FaultDetectionTools.jl (``Examples/CS1_1.jl``): flight-actuator FDI.
+
+The data (``cs1data.jld2``: the aircraft multiple model ``SYSACM``, the actuator model ``ACT``
+and the output-feedback gain ``K``) are read from ``../shared/data/fdt/`` (HDF5 written by
+JLD2, read with ``h5py``; matrices are stored column-major); the tests skip where that folder
+is absent. No copy of the data is kept in the project.
+
+Setup as in the reference: the nominal model ``SYSACM[7]`` (1-based) in series with
+``append(ACT, I_md)``, minimal realisation with ``atol = 1e-6`` (21 states), controls 1..22,
+disturbances 23..25, the primary actuators ``[1 2 15 16 17 19 18 20]`` as actuator faults.
+What passes is asserted; what fails today (issue 10) is a strict ``xfail`` naming the cause,
+so a fix shows up.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import control as ct
+import numpy as np
+import pytest
+
+from tvcfdi.fdi import FDINumericalError, efdisyn, fdichkspec, fdimodset
+from tvcfdi.lti import minreal
+
+DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "fdt" / "cs1data.jld2"
+h5py = pytest.importorskip("h5py", reason="h5py is needed to read the case-study data")
+pytestmark = pytest.mark.skipif(not DATA.is_file(),
+                                reason=f"case-study data not found ({DATA}; see issue 10)")
+
+MU, MD = 22, 3
+ACT_PRIM = [1, 2, 15, 16, 17, 19, 18, 20]  # 1-based, as in CS1_1.jl
+ATOL = 1e-6
+NOM = 7  # 1-based index of the nominal model
+SFDI = np.array([[0, 1, 1, 1, 1, 0, 1, 0],
+                 [1, 0, 1, 1, 0, 1, 1, 0],
+                 [1, 1, 0, 1, 1, 0, 1, 0],
+                 [1, 1, 1, 0, 1, 1, 0, 0],
+                 [1, 1, 1, 1, 0, 0, 0, 0],
+                 [0, 0, 0, 0, 0, 0, 0, 1]])
+
+
+def _system(f, rec):
+    A, B, C, D = (np.asarray(f[rec[k]]).T for k in "ABCD")
+    assert float(rec["Ts"]) == 0.0  # continuous; E is the identity (UniformScaling)
+    return ct.ss(A, B, C, D)
+
+
+@pytest.fixture(scope="module")
+def cs1():
+    with h5py.File(DATA, "r") as f:
+        act = _system(f, f["ACT"][()])
+        models = [_system(f, f[r][()]) for r in f["SYSACM"][()]]
+        K = np.asarray(f["K"]).T
+    ident = ct.ss(np.zeros((0, 0)), np.zeros((0, MD)), np.zeros((MD, 0)), np.eye(MD))
+    G = ct.series(ct.append(act, ident), models[NOM - 1])
+    A, B, C, D = minreal(G.A, G.B, G.C, G.D, tol=ATOL)
+    m = fdimodset(ct.ss(A, B, C, D), controls=list(range(MU)),
+                  disturbances=list(range(MU, MU + MD)), faults=[j - 1 for j in ACT_PRIM])
+    return m, models, K
+
+
+def test_cs1_model(cs1):
+    m, models, K = cs1
+    assert len(models) == 11 and K.shape == (MU, 10)
+    assert m.sys.nstates == 21 and m.sys.noutputs == 10
+
+
+def test_cs1_1_specification_is_weakly_feasible(cs1):
+    # the reference synthesises a filter for every row of SFDI
+    m, _, _ = cs1
+    rd, orders, least = fdichkspec(m, SFDI, atol=ATOL)
+    assert np.all(rd > 0) and np.all(least >= 0)
+
+
+@pytest.mark.xfail(strict=True, reason="issue 10: fdichkspec calls row [1 1 1 1 0 0 0 0] "
+                   "infeasible at fd_freq=0 (the nullspace rank test contradicts the pencil "
+                   "ranks), while the reference synthesises it")
+def test_cs1_1_specification_is_strongly_feasible_at_dc(cs1):
+    m, _, _ = cs1
+    rd, _, _ = fdichkspec(m, SFDI, atol=ATOL, fd_gain_tol=1e-3, fd_freq=0.0)
+    assert np.all(rd > 0)
+
+
+@pytest.mark.xfail(strict=True, raises=FDINumericalError,
+                   reason="issue 10, item 4: with atol=1e-6 the decoupling residual is "
+                   "1.4e-6..5e-5, above the fixed 1e-7 acceptance (not scaled with atol)")
+def test_cs1_1_synthesis_with_the_reference_options(cs1):
+    m, _, _ = cs1
+    Qs, Rs, infos = efdisyn(m, SFDI[[0]], atol=ATOL, fd_gain_tol=1e-3, fd_freq=0.0,
+                            sdeg=-5.0, smarg=-0.2)
+    assert infos[0].S.astype(int)[0].tolist() == SFDI[0].tolist()
