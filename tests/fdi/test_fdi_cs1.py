@@ -73,9 +73,38 @@ def test_cs1_1_specification_is_weakly_feasible(cs1):
     assert np.all(rd > 0) and np.all(least >= 0)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 10: fdichkspec calls row [1 1 1 1 0 0 0 0] "
-                   "infeasible at fd_freq=0 (the nullspace rank test contradicts the pencil "
-                   "ranks), while the reference synthesises it")
+def test_cs1_1_specification_is_strongly_feasible_at_dc_with_the_default_atol(cs1):
+    m, _, _ = cs1
+    rd, orders, least = fdichkspec(m, SFDI, fd_gain_tol=1e-3, fd_freq=0.0)
+    assert np.all(rd > 0)
+    # with atol = 0 the staircase decides every rank (issue 10 saw "inconsistent Kronecker
+    # structure" on 5 of 6 rows with atol = 0 before the accumulated-block rank rule)
+    assert orders.tolist() == [9, 9, 9, 8, 7, 7] and least.tolist() == [6, 6, 6, 5, 4, 4]
+
+
+@pytest.mark.parametrize("i", [3, 4, 5])
+def test_cs1_1_synthesis_with_the_default_atol(cs1, i):
+    m, _, _ = cs1
+    Qs, Rs, infos = efdisyn(m, SFDI[[i]], fd_gain_tol=1e-3, fd_freq=0.0, sdeg=-5.0,
+                            smarg=-0.2)
+    assert infos[0].S.astype(int)[0].tolist() == SFDI[i].tolist()
+    assert np.all(np.linalg.eigvals(Qs[0].sys.A).real <= -0.2 + 1e-9)
+    # the decoupling residual and the structure are checked inside efdisyn (DECOUPLING_TOL)
+
+
+@pytest.mark.xfail(strict=True, raises=FDINumericalError,
+                   reason="issue 10: rows 1-3 of SFDI: the chosen combination of the degree-6 "
+                   "solutions fails the final structure check (a fault not detected)")
+@pytest.mark.parametrize("i", [0, 1, 2])
+def test_cs1_1_synthesis_with_the_default_atol_rows_1_to_3(cs1, i):
+    m, _, _ = cs1
+    efdisyn(m, SFDI[[i]], fd_gain_tol=1e-3, fd_freq=0.0, sdeg=-5.0, smarg=-0.2)
+
+
+@pytest.mark.xfail(strict=True, reason="issue 10: with atol=1e-6 fdichkspec calls row "
+                   "[1 1 1 1 0 0 0 0] infeasible at fd_freq=0 (atol is applied to the singular "
+                   "values of the derived polynomial and constraint systems, not to the plant "
+                   "data as in the reference); with the default atol it is feasible")
 def test_cs1_1_specification_is_strongly_feasible_at_dc(cs1):
     m, _, _ = cs1
     rd, _, _ = fdichkspec(m, SFDI, atol=ATOL, fd_gain_tol=1e-3, fd_freq=0.0)
