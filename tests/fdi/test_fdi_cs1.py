@@ -82,7 +82,8 @@ def test_cs1_1_specification_is_strongly_feasible_at_dc_with_the_default_atol(cs
     assert orders.tolist() == [9, 9, 9, 8, 7, 7] and least.tolist() == [6, 6, 6, 5, 4, 4]
 
 
-@pytest.mark.parametrize("i", [3, 4, 5])
+@pytest.mark.parametrize("i", [pytest.param(3, marks=pytest.mark.slow),
+                               pytest.param(4, marks=pytest.mark.slow), 5])
 def test_cs1_1_synthesis_with_the_default_atol(cs1, i):
     m, _, _ = cs1
     Qs, Rs, infos = efdisyn(m, SFDI[[i]], fd_gain_tol=1e-3, fd_freq=0.0, sdeg=-5.0,
@@ -95,7 +96,8 @@ def test_cs1_1_synthesis_with_the_default_atol(cs1, i):
 @pytest.mark.xfail(strict=True, raises=FDINumericalError,
                    reason="issue 10: rows 1-3 of SFDI: the chosen combination of the degree-6 "
                    "solutions fails the final structure check (a fault not detected)")
-@pytest.mark.parametrize("i", [0, 1, 2])
+@pytest.mark.parametrize("i", [0, pytest.param(1, marks=pytest.mark.slow),
+                               pytest.param(2, marks=pytest.mark.slow)])
 def test_cs1_1_synthesis_with_the_default_atol_rows_1_to_3(cs1, i):
     m, _, _ = cs1
     efdisyn(m, SFDI[[i]], fd_gain_tol=1e-3, fd_freq=0.0, sdeg=-5.0, smarg=-0.2)
