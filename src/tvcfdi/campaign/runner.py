@@ -250,6 +250,13 @@ def simulate_chunk(prepared: Prepared, start: int, count: int) -> Any:
     return out
 
 
+def _warm_up(prepared: Prepared) -> None:
+    from tvcfdi.sim.highfidelity import simulate
+
+    simulate(prepared.params, prepared.scenario, bank=prepared.bank,
+             duration=10.0 / prepared.params.controller.current_rate)
+
+
 def _client(scheduler: str | None, workers: int | None) -> tuple[Any, Any]:
     from distributed import Client, LocalCluster
 
@@ -292,6 +299,9 @@ def run_campaign(definition: CampaignDefinition, path: str | os.PathLike[str], *
             return root
         prepared = prepare(definition)
         if client is None:
+            # compile (or load) the kernels here once, so that the local workers load them
+            # from numba's cache instead of each compiling them at the same time
+            _warm_up(prepared)
             client, cluster = _client(None, workers)
             owned += [client, cluster]
         from distributed import as_completed
