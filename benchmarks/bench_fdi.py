@@ -11,12 +11,23 @@
   count), in the same run, so the cost of oversubscribed BLAS threads is measured beside
   the default (pytest-benchmark groups ``efdisyn-case1`` and ``fdigenspec-case5``).
 
-The plants come from ``tvcfdi.tvc.synthesis_model(load_params(), case=...)`` (the real
+* ``fdigenspec`` on case study CS1_1 of FaultDetectionTools.jl (21 states, 10 outputs, 22
+  controls, 3 disturbances, 8 actuator faults; weak, and strong at 0 with
+  ``fd_gain_tol=1e-3``), skipped where ``../shared/data/fdt/cs1data.jld2`` (or ``h5py``) is
+  absent, and on the linearised Boeing 747 of the reference's ``test_fdigenspec.jl`` (5
+  states, 9 controls, 5 faults, with the reference's options), each with ``ab08nd`` and
+  ``ss2tf`` on the same plant in the same run (groups ``fdigenspec-cs1``,
+  ``fdigenspec-b747``).
+
+The TVC plants come from ``tvcfdi.tvc.synthesis_model(load_params(), case=...)`` (the real
 parameter set; benchmarks may import ``tvcfdi.tvc``, the library may not).
-Run: ``.venv/bin/python -m pytest benchmarks/bench_fdi.py --benchmark-only -o addopts=""``.
+Run: ``.venv/bin/python -m pytest benchmarks -k bench_fdi --benchmark-only -o addopts=""``
+(pointing pytest at the file itself collects it twice, through benchmarks/conftest.py).
 """
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import control as ct
 import numpy as np
@@ -24,7 +35,7 @@ import pytest
 import slycot
 
 from tvcfdi.fdi import efdisyn, fdigenspec, fdimodset
-from tvcfdi.lti import blas_thread_counts, blas_threads
+from tvcfdi.lti import blas_thread_counts, blas_threads, minreal
 from tvcfdi.tvc import load_params, synthesis_model
 
 
@@ -96,3 +107,98 @@ def test_bench_baseline_ss2tf_case1(benchmark, case1):
 def test_bench_baseline_ss2tf_case5(benchmark, case5):
     G = benchmark(ct.ss2tf, case5.sys)
     assert G.noutputs == 5
+
+
+CS1_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "fdt" / "cs1data.jld2"
+
+
+def _jld2_system(f, rec):
+    A, B, C, D = (np.asarray(f[rec[k]]).T for k in "ABCD")  # column-major in JLD2
+    return ct.ss(A, B, C, D)
+
+
+@pytest.fixture(scope="module")
+def cs1():
+    """CS1_1 as in tests/fdi/test_fdi_cs1.py: nominal model 7 in series with the actuators."""
+    h5py = pytest.importorskip("h5py")
+    if not CS1_DATA.is_file():
+        pytest.skip(f"case-study data not found ({CS1_DATA})")
+    mu, md = 22, 3
+    with h5py.File(CS1_DATA, "r") as f:
+        act = _jld2_system(f, f["ACT"][()])
+        nominal = _jld2_system(f, f[f["SYSACM"][()][6]][()])
+    ident = ct.ss(np.zeros((0, 0)), np.zeros((0, md)), np.zeros((md, 0)), np.eye(md))
+    G = ct.series(ct.append(act, ident), nominal)
+    A, B, C, D = minreal(G.A, G.B, G.C, G.D, tol=1e-6)
+    return fdimodset(ct.ss(A, B, C, D), controls=list(range(mu)),
+                     disturbances=list(range(mu, mu + md)),
+                     faults=[j - 1 for j in [1, 2, 15, 16, 17, 19, 18, 20]])
+
+
+@pytest.mark.benchmark(group="fdigenspec-cs1")
+def test_bench_fdigenspec_cs1_weak(benchmark, cs1):
+    S = benchmark.pedantic(fdigenspec, args=(cs1,), rounds=5, iterations=1)
+    assert S.shape == (55, 8)
+
+
+@pytest.mark.benchmark(group="fdigenspec-cs1")
+def test_bench_fdigenspec_cs1_strong(benchmark, cs1):
+    S = benchmark.pedantic(fdigenspec, args=(cs1,), kwargs=dict(fd_freq=0.0, fd_gain_tol=1e-3),
+                           rounds=3, iterations=1)
+    assert S.shape == (53, 8)
+
+
+@pytest.mark.benchmark(group="fdigenspec-cs1")
+def test_bench_baseline_ab08nd_cs1(benchmark, cs1):
+    out = benchmark(_ab08nd, cs1)
+    assert out[1] == 7  # normal rank of the 10 x 33 [Gu Gd Gf] (the faults are control columns)
+
+
+@pytest.mark.benchmark(group="fdigenspec-cs1")
+def test_bench_baseline_ss2tf_cs1(benchmark, cs1):
+    G = benchmark(ct.ss2tf, cs1.sys)
+    assert G.noutputs == 10
+
+
+@pytest.fixture(scope="module")
+def b747():
+    """Linearised Boeing 747 (Varga 2007), as in FaultDetectionTools.jl's test_fdigenspec.jl."""
+    A = np.array([[-0.4861, 0.000317, -0.5588, 0, -2.04e-6],
+                  [0, -0.0199, 3.0796, -9.8048, 8.98e-5],
+                  [1.0053, -0.0021, -0.5211, 0, 9.30e-6],
+                  [1, 0, 0, 0, 0],
+                  [0, 0, -92.6, 92.6, 0]])
+    Bu = np.zeros((5, 9))
+    Bu[0] = [-0.1455, -0.1455, -0.1494, -0.1494, -1.2860, 0.0013, 0.0035, 0.0035, 0.0013]
+    Bu[1] = [0, 0, 0, 0, -0.3122, 0.1999, 0.1999, 0.1999, 0.1999]
+    Bu[2] = [-0.0071, -0.0071, -0.0074, -0.0074, -0.0676, -0.0004, -0.0004, -0.0004, -0.0004]
+    C = np.array([[0, 0, 1, 0, 0], [0, -0.0199, 3.0796, -9.8048, 8.98e-5], [0, 0, 0, 1, 0],
+                  [1, 0, 0, 0, 0], [0, 0, -92.6, 92.6, 0], [0, 0, 0, 0, 1]])
+    Du = np.zeros((6, 9))
+    Du[1] = Bu[1]
+    sys = ct.ss(A, np.hstack([Bu, Bu[:, :5]]), C, np.hstack([Du, Du[:, :5]]))
+    return fdimodset(sys, controls=list(range(9)), faults=list(range(9, 14)))
+
+
+@pytest.mark.benchmark(group="fdigenspec-b747")
+def test_bench_fdigenspec_b747_weak(benchmark, b747):
+    S = benchmark(fdigenspec, b747, atol=1e-7, fd_tol=1e-5)
+    assert S.shape == (7, 5)
+
+
+@pytest.mark.benchmark(group="fdigenspec-b747")
+def test_bench_fdigenspec_b747_strong(benchmark, b747):
+    S = benchmark(fdigenspec, b747, atol=1e-8, fd_tol=1e-5, fd_gain_tol=1e-5, fd_freq=[0, 1])
+    assert S.shape == (4, 5)
+
+
+@pytest.mark.benchmark(group="fdigenspec-b747")
+def test_bench_baseline_ab08nd_b747(benchmark, b747):
+    out = benchmark(_ab08nd, b747)
+    assert out[1] == 3  # normal rank of the 6 x 14 [Gu Gf] (three states driven)
+
+
+@pytest.mark.benchmark(group="fdigenspec-b747")
+def test_bench_baseline_ss2tf_b747(benchmark, b747):
+    G = benchmark(ct.ss2tf, b747.sys)
+    assert G.noutputs == 6

@@ -100,3 +100,27 @@ def decoupling_error(model, Q, cols, lams):
         Qv = eval_sys(Q.sys, lam)
         worst = max(worst, np.linalg.norm(Qv @ Ge) / (np.linalg.norm(Qv) * np.linalg.norm(Ge)))
     return worst
+
+
+def boeing747():
+    """Linearised Boeing 747 (Varga 2007; FaultDetectionTools.jl ``test/test_fdigenspec.jl``):
+    n = 5, p = 6, nine control surfaces as controls, the first five also as actuator
+    faults, no disturbance. Returns the :class:`~tvcfdi.fdi.FDIModel`."""
+    from tvcfdi.fdi import fdimodset
+
+    A = np.array([[-0.4861, 0.000317, -0.5588, 0, -2.04e-6],
+                  [0, -0.0199, 3.0796, -9.8048, 8.98e-5],
+                  [1.0053, -0.0021, -0.5211, 0, 9.30e-6],
+                  [1, 0, 0, 0, 0],
+                  [0, 0, -92.6, 92.6, 0]])
+    Bu = np.array([[-0.1455, -0.1455, -0.1494, -0.1494, -1.2860, 0.0013, 0.0035, 0.0035, 0.0013],
+                   [0, 0, 0, 0, -0.3122, 0.1999, 0.1999, 0.1999, 0.1999],
+                   [-0.0071, -0.0071, -0.0074, -0.0074, -0.0676, -0.0004, -0.0004, -0.0004,
+                    -0.0004],
+                   [0.0] * 9, [0.0] * 9])
+    C = np.array([[0, 0, 1, 0, 0], [0, -0.0199, 3.0796, -9.8048, 8.98e-5], [0, 0, 0, 1, 0],
+                  [1, 0, 0, 0, 0], [0, 0, -92.6, 92.6, 0], [0, 0, 0, 0, 1]])
+    Du = np.zeros((6, 9))
+    Du[1] = [0, 0, 0, 0, -0.3122, 0.1999, 0.1999, 0.1999, 0.1999]
+    sys = ct.ss(A, np.hstack([Bu, Bu[:, :5]]), C, np.hstack([Du, Du[:, :5]]))
+    return fdimodset(sys, controls=list(range(9)), faults=list(range(9, 14)))

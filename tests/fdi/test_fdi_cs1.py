@@ -20,7 +20,14 @@ import control as ct
 import numpy as np
 import pytest
 
-from tvcfdi.fdi import FDINumericalError, efdisyn, fdichkspec, fdimodset
+from tvcfdi.fdi import (
+    FDINumericalError,
+    efdisyn,
+    fdichkspec,
+    fdigenspec,
+    fdimodset,
+    is_fault_detectable,
+)
 from tvcfdi.lti import minreal
 
 DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "fdt" / "cs1data.jld2"
@@ -103,11 +110,11 @@ def test_cs1_1_synthesis_with_the_default_atol_rows_1_to_3(cs1, i):
     efdisyn(m, SFDI[[i]], fd_gain_tol=1e-3, fd_freq=0.0, sdeg=-5.0, smarg=-0.2)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 10: with atol=1e-6 fdichkspec calls row "
-                   "[1 1 1 1 0 0 0 0] infeasible at fd_freq=0 (atol is applied to the singular "
-                   "values of the derived polynomial and constraint systems, not to the plant "
-                   "data as in the reference); with the default atol it is feasible")
 def test_cs1_1_specification_is_strongly_feasible_at_dc(cs1):
+    # the reference's options: every row feasible, as in the reference. Issue 10 saw row
+    # [1 1 1 1 0 0 0 0] called infeasible: the strong constraint was decided by a new SVD of
+    # the stacked polynomial equations, where atol = 1e-6 also cut the equations' own small
+    # singular values; it is now measured on the solution space (constraint_is_active)
     m, _, _ = cs1
     rd, _, _ = fdichkspec(m, SFDI, atol=ATOL, fd_gain_tol=1e-3, fd_freq=0.0)
     assert np.all(rd > 0)
@@ -121,3 +128,35 @@ def test_cs1_1_synthesis_with_the_reference_options(cs1):
     Qs, Rs, infos = efdisyn(m, SFDI[[0]], atol=ATOL, fd_gain_tol=1e-3, fd_freq=0.0,
                             sdeg=-5.0, smarg=-0.2)
     assert infos[0].S.astype(int)[0].tolist() == SFDI[0].tolist()
+
+
+def _rows(S) -> set[tuple[int, ...]]:
+    return {tuple(int(x) for x in r) for r in np.atleast_2d(S).tolist()}
+
+
+def test_cs1_1_achievable_signatures_include_the_specification(cs1):
+    # fdigenspec without the 2^8 enumeration (issue 10, item 5: 468 s before, now ~0.2 s):
+    # the reference's SFDI rows are all weakly achievable, every fault is detectable
+    m, _, _ = cs1
+    weak = _rows(fdigenspec(m))
+    assert _rows(SFDI) <= weak
+    assert is_fault_detectable(m)
+    assert np.array(sorted(weak)).any(axis=0).all()
+
+
+@pytest.mark.slow
+def test_cs1_1_every_achievable_signature_is_feasible(cs1):
+    # the defining property, on each row: fdichkspec (the polynomial nullspace, an
+    # independent computation) finds a filter for it
+    m, _, _ = cs1
+    S = fdigenspec(m)
+    rd, _, _ = fdichkspec(m, S, minimal=False)
+    assert np.all(rd > 0)
+
+
+@pytest.mark.slow
+def test_cs1_1_strong_signatures(cs1):
+    m, _, _ = cs1
+    opts = dict(fd_freq=0.0, fd_gain_tol=1e-3)
+    strong = _rows(fdigenspec(m, **opts))
+    assert _rows(SFDI) <= strong <= _rows(fdigenspec(m))

@@ -15,6 +15,8 @@ import pytest
 
 from tvcfdi.fdi import efdisyn, fdichkspec, fdigenspec, fdimodset, fdisspec
 
+from .fdi_systems import boeing747
+
 
 def _rows(S) -> set[tuple[int, ...]]:
     return {tuple(int(x) for x in r) for r in np.atleast_2d(S).tolist()}
@@ -98,3 +100,17 @@ def test_yuan_strong_verdicts_are_invariant_under_time_scaling():
     assert _rows(fdigenspec(m, fd_freq=[0.0, 10.0])) == YUAN_STRONG
     m = _yuan(0.1)
     assert _rows(fdigenspec(m, fd_freq=[0.0, 0.1])) == YUAN_STRONG
+
+
+B747_WEAK = {(0, 0, 0, 0, 1), (0, 0, 1, 1, 0), (0, 0, 1, 1, 1), (1, 1, 0, 0, 0),
+             (1, 1, 0, 0, 1), (1, 1, 1, 1, 0), (1, 1, 1, 1, 1)}
+B747_STRONG = {(1, 1, 1, 1, 1), (0, 0, 1, 1, 1), (1, 1, 0, 0, 1), (1, 1, 1, 1, 0)}
+
+
+def test_boeing747_signatures():
+    # Linearized Boeing-747 (Varga, 2007): S_weak with atol = 1e-7, FDtol = 1e-5 (7 rows);
+    # S_strong with atol = 1e-8, FDtol = 1e-5, FDGainTol = 1e-5, FDfreq = [0, 1] (4 rows)
+    m = boeing747()
+    assert _rows(fdigenspec(m, atol=1e-7, fd_tol=1e-5)) == B747_WEAK
+    assert _rows(fdigenspec(m, atol=1e-8, fd_tol=1e-5, fd_gain_tol=1e-5,
+                            fd_freq=[0.0, 1.0])) == B747_STRONG

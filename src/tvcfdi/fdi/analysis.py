@@ -12,8 +12,6 @@ anything that imports it.
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 
 from tvcfdi.lti.nullspace import pole_nullspace
@@ -22,7 +20,7 @@ from tvcfdi.lti.threads import single_blas_thread
 
 from .model import FDIModel
 from .options import DEFAULTS, FDIOptions
-from .pencils import basis_degrees, decoupling_pencil, pole_list, prepare
+from .pencils import basis_degrees, decoupling_pencil, plant_points, pole_list, prepare
 
 # the structure matrices moved to .performance; still importable from here (older imports)
 from .performance import fdiscond, fdisspec, fditspec  # noqa: F401
@@ -55,7 +53,9 @@ def _detectable_faults(pr, P, eta, tol, fd_freq, fd_tol, fd_gain_tol, poles=None
     lams = [freq_point(w, pr.dt) for w in ([] if fd_freq is None else np.atleast_1d(fd_freq))]
     faults = list(range(len(pr.ifa))) if joint is None else list(joint)
     sol = pole_nullspace(P.M0, P.N0, pl, tol, scale=P.scale)
-    weak, strong = detect_flags(P, pl, faults, lams, tol, base_dim=sol.dim)
+    # with frequencies only the strong flags are needed (strong implies weak, detect_flags)
+    weak, strong = detect_flags(P, pl, faults, lams, tol, base_dim=sol.dim,
+                                weak_test=not lams, space=sol)
     det = weak & strong.all(axis=1)
     if joint is not None:
         if not det.all():
@@ -68,19 +68,127 @@ def _detectable_faults(pr, P, eta, tol, fd_freq, fd_tol, fd_gain_tol, poles=None
     return det
 
 
+class _NullspaceDims:
+    """``dim N(Z)`` of the rational left nullspace of ``[[Gu, Gd, Gf_Z], [I, 0, 0]]``, memoised.
+
+    By the rank rule on the system matrix: a rational row ``[X, N]`` annihilates
+    ``S(s) = [[A - sI, B_ud, B_Z], [C, D_ud, D_Z], [0, [I 0], 0]]`` iff ``X = N C_e (sI - A)^-1``
+    and ``N G_e = 0``, so ``dim N(Z) = (n + p + mu) - nrank S`` (whatever the controllability).
+    The normal rank is the largest SVD rank of ``S(lam)`` (input columns of unit norm, as in
+    :func:`~tvcfdi.fdi.pencils.decoupling_pencil`) over the fixed plant-scaled test points
+    (:func:`~tvcfdi.fdi.pencils.plant_points`): a rank can only drop at a point, so the
+    maximum over several points is the normal rank unless every point is an invariant zero.
+    One SVD of an ``(n + p + mu) x (n + mu + md + |Z|)`` matrix per point: ``O(n^3)``.
+    """
+
+    def __init__(self, pr, tol):
+        self.pr, self.tol, self.memo = pr, tol, {}
+        n, p, mu = pr.n, pr.p, len(pr.iu)
+        cols = pr.iu + pr.idd + pr.ifa
+        B = np.vstack([pr.B[:, cols], pr.D[:, cols],
+                       np.hstack([np.eye(mu), np.zeros((mu, len(cols) - mu))])])
+        nrm = np.linalg.norm(B, axis=0)
+        nrm[nrm == 0] = 1.0
+        B = B / nrm
+        self.rows = n + p + mu
+        self.first = n + mu + len(pr.idd)  # state, u and d columns are always present
+        X = np.vstack([pr.A, pr.C, np.zeros((mu, n))])
+        self.mats = []
+        for lam in plant_points(pr.A, pr.dt):
+            Sx = X.astype(complex)
+            Sx[:n, :n] -= lam * np.eye(n)
+            self.mats.append(np.hstack([Sx, B]))
+
+    def __call__(self, Z) -> int:
+        Z = frozenset(Z)
+        d = self.memo.get(Z)
+        if d is None:
+            sel = list(range(self.first)) + [self.first + j for j in sorted(Z)]
+            rk = 0
+            for M in self.mats:
+                Ms = M[:, sel]
+                if Ms.size == 0:
+                    continue
+                sv = np.linalg.svd(Ms, compute_uv=False)
+                rk = max(rk, int(np.sum(sv > self.tol.threshold(sv[0], max(Ms.shape)))))
+            d = self.memo[Z] = self.rows - rk
+        return d
+
+
+def _closed_sets(dims: _NullspaceDims, mf: int) -> list[frozenset]:
+    """The closed decoupling sets with a nonzero nullspace (see :func:`fdigenspec`)."""
+    infeasible: list[frozenset] = []
+
+    def closure(Z):
+        if any(bad <= Z for bad in infeasible):
+            return None
+        d = dims(Z)
+        if d == 0:
+            infeasible.append(Z)
+            return None
+        return Z | {j for j in range(mf) if j not in Z and dims(Z | {j}) == d}
+
+    start = closure(frozenset())
+    if start is None:
+        return []
+    closed, todo = {start}, [start]
+    while todo:
+        C = todo.pop()
+        for j in range(mf):
+            if j in C:
+                continue
+            D = closure(C | {j})
+            if D is not None and D not in closed:
+                closed.add(D)
+                todo.append(D)
+    return sorted(closed, key=lambda C: sorted(C))
+
+
+def _strong_row_ok(pr, dec, det_idx, tol, fd_freq, fd_tol, fd_gain_tol, poles, sdeg) -> bool:
+    """Whether one filter decoupling ``dec`` detects every fault of ``det_idx`` strongly at
+    every frequency of ``fd_freq``: the test of :func:`fdichkspec` for that row (the least
+    nullspace degree at which it passes)."""
+    degs, pen = _space_info(pr, dec, None, tol, fd_freq)
+    if not degs:
+        return False
+    return any(_detectable_faults(pr, pen, eta, tol, fd_freq, fd_tol, fd_gain_tol, poles, sdeg,
+                                  joint=det_idx) for eta in sorted(set(degs)))
+
+
 @single_blas_thread
 def fdigenspec(sysf: FDIModel, *, fd_freq=DEFAULTS.fd_freq, fd_tol=DEFAULTS.fd_tol,
                fd_gain_tol=DEFAULTS.fd_gain_tol, atol=DEFAULTS.atol, rtol=DEFAULTS.rtol,
                poles=None, sdeg=None) -> np.ndarray:
     """All achievable fault signatures (weak, or strong at ``fd_freq``).
 
-    For every subset ``Z`` of faults the nullspace of ``[[Gu, Gd, Gf_Z], [I, 0, 0]]``
-    is computed; the faults outside ``Z`` that some vector of that nullspace
-    detects form the achievable (weak) signature; its zeros are faults decoupled
-    exactly. With ``fd_freq`` a weak signature is kept only if one filter of that
-    nullspace detects all its faults strongly at every frequency, i.e. if
-    ``efdisyn`` with that row and ``fd_freq`` succeeds; so the strong signatures
-    are a subset of the weak ones. Duplicates and the zero row are removed.
+    A row ``s`` is achievable when some filter decoupling ``u``, ``d`` and the faults
+    ``Z = {j : s_j = 0}`` detects every fault with ``s_j = 1``: weakly (``R_fj != 0``), or,
+    with ``fd_freq``, strongly at every frequency of ``fd_freq`` by one filter (the row is
+    feasible for :func:`fdichkspec` with the same options, i.e. ``efdisyn`` with that row
+    succeeds); the strong rows are a subset of the weak ones. The zero row is not listed.
+
+    The rows are built up without enumerating the ``2^mf`` subsets ``Z``. Let ``N(Z)`` be
+    the rational left nullspace of ``[[Gu, Gd, Gf_Z], [I, 0, 0]]``:
+
+    * *monotone*: ``Z <= Z'`` implies ``N(Z') <= N(Z)`` (more columns to annihilate), so
+      if ``N(Z) = 0`` (nothing can decouple ``Z``) every superset of ``Z`` is infeasible
+      too, and that branch is pruned;
+    * *closure*: ``N(Z)`` detects fault ``j`` outside ``Z`` iff ``N(Z) Gf_j != 0`` iff
+      ``dim N(Z + {j}) < dim N(Z)`` (a subspace of equal dimension is the same space).
+      So ``cl(Z) = Z + {j : dim N(Z + {j}) = dim N(Z)}`` is the set of faults every
+      filter of ``N(Z)`` decouples, ``N(cl Z) = N(Z)``, and the weak signature of ``Z`` is
+      the complement of ``cl(Z)``; ``cl`` is extensive, monotone and idempotent, and the
+      weak signatures are exactly the complements of the closed sets ``C = cl(C)`` with
+      ``N(C) != 0`` (``C`` not all faults);
+    * *reachability*: every closed ``C'`` is reached from ``cl({})`` by steps
+      ``C -> cl(C + {j})``: for closed ``C < C'`` and ``j`` in ``C' - C``,
+      ``C < cl(C + {j}) <= cl(C') = C'``, so induction on ``|C' - C|`` ends at ``C'``.
+
+    The search visits each closed set once and tries each fault outside it: at most
+    ``(rows + 1) mf`` nullspace dimensions, each an ``O(n^3)`` rank decision
+    (:class:`_NullspaceDims`), instead of one polynomial nullspace per subset. Strong
+    detection is not monotone in that way (it depends on the gain threshold), so with
+    ``fd_freq`` each weak row is then checked as :func:`fdichkspec` checks it.
 
     Returns
     -------
@@ -99,24 +207,14 @@ def fdigenspec(sysf: FDIModel, *, fd_freq=DEFAULTS.fd_freq, fd_tol=DEFAULTS.fd_t
     pr = prepare(sysf)
     mf = len(pr.ifa)
     sigs = set()
-    for r in range(mf):
-        for Z in itertools.combinations(range(mf), r):
-            degs, pen = _space_info(pr, list(Z), None, tol, fd_freq)
-            if not degs:
-                continue
-            det = _detectable_faults(pr, pen, max(degs), tol, None, fd_tol, fd_gain_tol,
-                                     poles, sdeg)
-            det[list(Z)] = False
-            if not det.any():
-                continue
-            sig = tuple(int(x) for x in det)
-            if sig in sigs:
-                continue
-            if fd_freq is not None and not _detectable_faults(
-                    pr, pen, max(degs), tol, fd_freq, fd_tol, fd_gain_tol, poles, sdeg,
-                    joint=[j for j in range(mf) if det[j]]):
-                continue
-            sigs.add(sig)
+    for C in _closed_sets(_NullspaceDims(pr, tol), mf):
+        if len(C) == mf:
+            continue
+        det_idx = [j for j in range(mf) if j not in C]
+        if fd_freq is not None and not _strong_row_ok(pr, sorted(C), det_idx, tol, fd_freq,
+                                                       fd_tol, fd_gain_tol, poles, sdeg):
+            continue
+        sigs.add(tuple(0 if j in C else 1 for j in range(mf)))
     rows = sorted(sigs, reverse=True)
     return np.array(rows, dtype=int).reshape(len(rows), mf)
 
@@ -215,6 +313,9 @@ def is_fault_detectable(sysf: FDIModel, *, fd_tol=DEFAULTS.fd_tol, atol=DEFAULTS
                         rtol=DEFAULTS.rtol) -> bool:
     """Complete fault detectability (Eq. 24): ``rank[Gd Gf_j] > rank Gd`` for every fault.
 
+    Decided by that rank test (``mf + 1`` normal ranks of the system matrix, see
+    :class:`_NullspaceDims`), not by generating the signatures.
+
     Examples
     --------
     >>> import control as ct
@@ -223,8 +324,12 @@ def is_fault_detectable(sysf: FDIModel, *, fd_tol=DEFAULTS.fd_tol, atol=DEFAULTS
     >>> is_fault_detectable(fdimodset(G, controls=[0], faults_sen=[0, 1]))
     True
     """
-    return bool(fdigenspec(sysf, fd_tol=fd_tol, atol=atol, rtol=rtol).any(axis=0).all()) if len(
-        sysf.faults) else False
+    if not len(sysf.faults):
+        return False
+    pr = prepare(sysf)
+    dims = _NullspaceDims(pr, FDIOptions(atol=atol, rtol=rtol, fd_tol=fd_tol).tolerance())
+    base = dims(())
+    return bool(base > 0 and all(dims((j,)) < base for j in range(len(pr.ifa))))
 
 
 @single_blas_thread

@@ -17,7 +17,13 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
-from tvcfdi.lti.nullspace import PolyNullspace, pole_nullspace, poly_constraint, poly_nullspace
+from tvcfdi.lti.nullspace import (
+    PolyNullspace,
+    constraint_is_active,
+    pole_nullspace,
+    poly_constraint,
+    poly_nullspace,
+)
 from tvcfdi.lti.ss import eval_ss, peak_gain
 from tvcfdi.lti.tolerance import TolerancePolicy
 
@@ -475,7 +481,7 @@ def sequential_rows(P: DecouplingPencil, degs, rdim, poles, sdeg, smarg, det_f, 
         check_poles(pl, smarg, dt)
         sol = pole_nullspace(P.M0, P.N0, pl, tol, scale=P.scale)
         sols[e] = sol
-        flags[e] = detect_flags(P, pl, det_f, lams, tol, base_dim=sol.dim)
+        flags[e] = detect_flags(P, pl, det_f, lams, tol, base_dim=sol.dim, space=sol)
         Vs[e] = solution_values(sol, P, lams)
 
     def row_eval(row, lam):
@@ -568,7 +574,8 @@ def _stack_rows(rows, rdim, r_):
     return A, B, C, D
 
 
-def detect_flags(P: DecouplingPencil, pl, faults, lams, tol: TolerancePolicy, base_dim=None):
+def detect_flags(P: DecouplingPencil, pl, faults, lams, tol: TolerancePolicy, base_dim=None,
+                 weak_test=True, space: PolyNullspace | None = None):
     """Rank-based detectability of each fault by the degree-``len(pl)`` solution space.
 
     ``weak[a]``: decoupling fault ``faults[a]`` as well lowers the solution-space
@@ -576,7 +583,16 @@ def detect_flags(P: DecouplingPencil, pl, faults, lams, tol: TolerancePolicy, ba
     the linear constraint ``n(lam_k) g_j(lam_k) = 0`` lowers it. The tests are
     made on the pole-free polynomial solutions ``n`` (``w = n / d``) of degree
     ``len(pl)``, so only the number of poles matters, not their values. All
-    decisions are SVD ranks under the tolerance policy.
+    decisions are SVD ranks under the tolerance policy; the strong ones measure the
+    constraint on the solution space ``space`` (the degree-``len(pl)`` polynomial
+    solutions; computed here unless given) with
+    :func:`tvcfdi.lti.nullspace.constraint_is_active`, one small product per fault and
+    frequency instead of a new nullspace of the stacked equations.
+
+    With ``weak_test=False`` the weak test is skipped (``weak`` is all True) and only the
+    strong flags are computed: a caller that needs strong detection alone loses nothing,
+    since ``strong[a, k]`` implies ``weak[a]`` (a solution with ``n(lam) g_j(lam) != 0``
+    has ``R_fj != 0``).
 
     Examples
     --------
@@ -594,15 +610,19 @@ def detect_flags(P: DecouplingPencil, pl, faults, lams, tol: TolerancePolicy, ba
     ([True, True, True], [[True], [True], [True]])
     """
     eta = len(pl)
-    base = (poly_nullspace(P.M0, P.N0, eta, tol, scale=P.scale).dim if base_dim is None
-            else base_dim)
+    if space is None and (base_dim is None or lams):
+        space = poly_nullspace(P.M0, P.N0, eta, tol, scale=P.scale)
+    base = space.dim if base_dim is None else base_dim
     weak = np.zeros(len(faults), dtype=bool)
     strong = np.zeros((len(faults), len(lams)), dtype=bool)
     if base == 0:
         return weak, strong
     for a, j in enumerate(faults):
-        Pj = P.with_fault(j)
-        weak[a] = poly_nullspace(Pj.M0, Pj.N0, eta, tol, scale=P.scale).dim < base
+        if weak_test:
+            Pj = P.with_fault(j)
+            weak[a] = poly_nullspace(Pj.M0, Pj.N0, eta, tol, scale=P.scale).dim < base
+        else:
+            weak[a] = True
         if not weak[a]:
             continue
         for k, lam in enumerate(lams):
@@ -610,6 +630,5 @@ def detect_flags(P: DecouplingPencil, pl, faults, lams, tol: TolerancePolicy, ba
                 continue  # infinite gain at lam: not strong detection (see fault_pole_at)
             b = P.g_at(lam)[:, j]
             ex = poly_constraint(b, lam, eta, P.scale)
-            ds = poly_nullspace(P.M0, P.N0, eta, tol, extra=ex, scale=P.scale).dim
-            strong[a, k] = ds < base
+            strong[a, k] = constraint_is_active(space, P.M0, P.N0, ex, tol)
     return weak, strong

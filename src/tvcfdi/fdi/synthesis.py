@@ -150,7 +150,7 @@ def _design(
             pl = pole_list(eta, poles, sdeg, pr.dt)
             check_poles(pl, smarg, pr.dt)
             sol = pole_nullspace(M0, N0, pl, tol, scale=P.scale)
-            weak, strong = detect_flags(P, pl, det_f, lams, tol, base_dim=sol.dim)
+            weak, strong = detect_flags(P, pl, det_f, lams, tol, base_dim=sol.dim, space=sol)
             if not (weak.all() and strong.all()):
                 continue
             res = select_combination(sol, P, det_f, lams, rdim_, fd_gain_tol)

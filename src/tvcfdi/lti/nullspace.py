@@ -230,6 +230,42 @@ def poly_nullspace(M0, N0, eta: int, tol: TolerancePolicy | None = None,
     return PolyNullspace(coefs=X.reshape(X.shape[0], eta + 1, r), scale=float(scale))
 
 
+def constraint_is_active(space: PolyNullspace, M0, N0, extra: np.ndarray,
+                         tol: TolerancePolicy | None = None) -> bool:
+    """Whether the ``extra`` rows lower the dimension of ``space`` (the degree-``eta`` space
+    of :func:`poly_nullspace` for ``M0 - s N0``), without a new SVD of the stacked system.
+
+    ``poly_nullspace(M0, N0, eta, tol, extra=extra).dim < space.dim`` asks whether the rows,
+    scaled as there (unit rows times ``max(ref, 1)``, ``ref = ||[M0, scale N0]||``), have a
+    component in the null space of the pencil equations above the same threshold
+    (``tol.threshold(ref, size)`` of the stacked system); here that component is measured
+    directly, as the largest singular value of the scaled rows on an orthonormal basis of
+    the space: one small product instead of an SVD of a matrix ``(eta + 2)`` pencils high.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> sp = poly_nullspace(np.zeros((2, 1)), np.zeros((2, 1)), 0)  # every constant row
+    >>> constraint_is_active(sp, np.zeros((2, 1)), np.zeros((2, 1)), np.array([[1.0, 0.0]]))
+    True
+    """
+    tol = tol or TolerancePolicy()
+    q, e1, r = space.coefs.shape
+    ex = np.atleast_2d(np.asarray(extra, dtype=float))
+    nrm = np.linalg.norm(ex, axis=1)
+    keep = nrm > 0
+    if q == 0 or not keep.any():
+        return False
+    M0 = np.atleast_2d(np.asarray(M0, dtype=float))
+    N0 = np.atleast_2d(np.asarray(N0, dtype=float)) * float(space.scale)
+    ref = np.linalg.norm(np.hstack([M0, N0]), 2) if M0.size else 0.0
+    ex = ex[keep] / nrm[keep, None] * max(ref, 1.0)
+    basis = np.linalg.qr(space.coefs.reshape(q, e1 * r).T)[0]  # orthonormal, (e1 r) x q
+    k = M0.shape[1]
+    size = max((e1 + 1) * k + ex.shape[0], e1 * r)
+    return bool(np.linalg.norm(ex @ basis, 2) > tol.threshold(ref, size))
+
+
 def _null_rows(K, ref: float, extra, tol: TolerancePolicy) -> np.ndarray:
     """Orthonormal rows spanning ``{x : K x = 0, extra x = 0}`` (one SVD, one rank decision).
 
