@@ -310,8 +310,11 @@ def run_campaign(definition: CampaignDefinition, path: str | os.PathLike[str], *
         futures = {client.submit(simulate_chunk, shared, s, c, pure=False): (s, c)
                    for s, c in todo}
         for future in as_completed(futures):
-            s, c = futures[future]
+            # popped, so that the client releases the result: a worker keeps a task's result
+            # for as long as a future refers to it (a 1000-run campaign grew to 2 GB)
+            s, c = futures.pop(future)
             store.write_chunk(root, s, future.result())
+            future.release()
             if on_chunk is not None:
                 on_chunk(s, c)
         return root
