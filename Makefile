@@ -33,6 +33,8 @@ demo: $(STAMP_RUN)
 	$(BIN)/tvcfdi synthesize --case case1 --back-emf --out out/filters_case1_bemf.json --force
 	$(BIN)/tvcfdi simulate --filters out/filters_case1_bemf.json --fault y_a:bias:5e-3@5 \
 	  --out out/paper_reference_y_a_bias.nc --plot out/paper_reference_y_a_bias.png --force
+	$(BIN)/tvcfdi campaign run fault-free --runs 10 --out out/fault-free-10.zarr
+	$(BIN)/tvcfdi campaign report out/fault-free-10.zarr --out out/campaign-report --force
 	@echo ""
 	@echo "tvcfdi is installed in .venv. In a new shell, '. .venv/bin/activate' puts the"
 	@echo "'tvcfdi' command on the PATH (or call .venv/bin/tvcfdi); then: tvcfdi --version"
