@@ -5,6 +5,7 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
+from tvcfdi.lti import ab08nd_kronecker, minreal
 from tvcfdi.tvc import load_params, synthesis_model
 
 
@@ -124,3 +125,29 @@ def boeing747():
     Du[1] = [0, 0, 0, 0, -0.3122, 0.1999, 0.1999, 0.1999, 0.1999]
     sys = ct.ss(A, np.hstack([Bu, Bu[:, :5]]), C, np.hstack([Du, Du[:, :5]]))
     return fdimodset(sys, controls=list(range(9)), faults=list(range(9, 14)))
+
+
+def oracle_least_order(m, dec_faults, tol: float = 0.0):
+    """Least-order oracle from slycot ``ab08nd``: ``(min(kronl), kronl)``, the left Kronecker
+    indices of the system pencil of ``[Gd Gf_dec]`` on a minimal realisation (``tb01pd``)
+    of ``[Gu Gd Gf_dec]`` (= the left minimal indices of ``[[Gu, Gd, Gf_dec], [I, 0, 0]]``);
+    ``tol`` is ab08nd's relative rank tolerance (0: its default, about ``n eps``)."""
+    A, B, C, D = m.matrices()
+    cols = list(m.disturbances) + [m.faults[j] for j in dec_faults]
+    allc = list(m.controls) + cols
+    p = C.shape[0]
+    if allc:
+        Am, Bm, Cm, _ = minreal(A, B[:, allc], C, D[:, allc])
+        Bm = Bm[:, len(m.controls):]
+    else:
+        Am, Bm, Cm = np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((p, 0))
+    n = Am.shape[0]
+    Bx = np.hstack([Bm.reshape(n, len(cols)), np.zeros((n, 1))])
+    Dx = np.hstack([D[:, cols], np.zeros((p, 1))])
+    if n == 0:
+        # static: left indices are all 0, one per dimension of the left nullspace of Dx
+        k = p - np.linalg.matrix_rank(Dx)
+        kronl = [0] * k
+    else:
+        kronl, _, _ = ab08nd_kronecker(Am, Bx, Cm, Dx, tol)
+    return min(kronl) if kronl else None, kronl

@@ -15,7 +15,8 @@ import control as ct
 import numpy as np
 import pytest
 from fdi_systems import decoupling_error, stable_rss
-from hypothesis import HealthCheck, given, settings
+from fdi_systems import oracle_least_order as _oracle_least_order
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from tvcfdi.fdi import efdisyn, fdichkspec, fdigenspec, fdimodset, fdisspec, fditspec
@@ -40,28 +41,6 @@ def _plant(seed: int):
     return rng, m
 
 
-def _oracle_least_order(m, dec_faults):
-    A, B, C, D = m.matrices()
-    cols = list(m.disturbances) + [m.faults[j] for j in dec_faults]
-    allc = list(m.controls) + cols
-    p = C.shape[0]
-    if allc:
-        Am, Bm, Cm, _ = minreal(A, B[:, allc], C, D[:, allc])
-        Bm = Bm[:, len(m.controls):]
-    else:
-        Am, Bm, Cm = np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((p, 0))
-    n = Am.shape[0]
-    Bx = np.hstack([Bm.reshape(n, len(cols)), np.zeros((n, 1))])
-    Dx = np.hstack([D[:, cols], np.zeros((p, 1))])
-    if n == 0:
-        # static: left indices are all 0, one per dimension of the left nullspace of Dx
-        k = p - np.linalg.matrix_rank(Dx)
-        kronl = [0] * k
-    else:
-        kronl, _, _ = ab08nd_kronecker(Am, Bx, Cm, Dx)
-    return min(kronl) if kronl else None, kronl
-
-
 def _feasible_rows(rng, m, nrows=3):
     mf = len(m.faults)
     cand = rng.integers(0, 2, size=(4 * nrows, mf))
@@ -84,11 +63,13 @@ def _feasible_rows(rng, m, nrows=3):
     return cand[keep][:nrows], rd[keep][:nrows], orders[keep][:nrows], least[keep][:nrows]
 
 
-def _check_plant(seed: int):
+def _check_plant(seed: int, in_property: bool = True):
     rng, m = _plant(seed)
     S, rd, orders, least = _feasible_rows(rng, m)
-    if S.shape[0] == 0:
-        return None
+    if in_property:
+        assume(S.shape[0] > 0)  # a plant with no feasible candidate row says nothing here
+    else:
+        assert S.shape[0] > 0
     Qs, Rs, infos = efdisyn(m, S, poles=POLES)
     A, B, C, D = m.matrices()
     ev = np.abs(np.linalg.eigvals(A))
@@ -166,10 +147,7 @@ def _transformed(m, rng):
 
 
 def _invariance(seed):
-    res = _check_plant(seed)
-    if res is None:
-        return
-    m, S, rd, orders, structs = res
+    m, S, rd, orders, structs = _check_plant(seed)
     rng = np.random.default_rng(seed + 1)
     m2 = _transformed(m, rng)
     rd2, _, _ = fdichkspec(m2, S)
@@ -193,9 +171,9 @@ def test_invariance_many(seed):
 def _check_rdim2(seed):
     rng, m = _plant(seed)
     S, rd, _, _ = _feasible_rows(rng, m)
-    for row, r in zip(S, rd, strict=True):
-        if r < 2:
-            continue
+    rows = [row for row, r in zip(S, rd, strict=True) if r >= 2]
+    assume(rows)  # only rows with a nullspace of dimension >= 2 allow rdim = 2
+    for row in rows:
         Qs, Rs, infos = efdisyn(m, [row], rdim=2, poles=POLES)
         dec = [j for j in range(len(row)) if row[j] == 0]
         _, kronl = _oracle_least_order(m, dec)
@@ -248,12 +226,10 @@ def test_strong_structure_at_frequencies(seed, w):
     mf = len(m.faults)
     cand = rng.integers(0, 2, size=(6, mf))
     cand = cand[cand.any(axis=1)]
-    if cand.shape[0] == 0:
-        return
+    assume(cand.shape[0] > 0)
     rd, _, least = fdichkspec(m, cand, fd_freq=freqs, poles=POLES)
     S = cand[rd > 0]
-    if S.shape[0] == 0:
-        return
+    assume(S.shape[0] > 0)  # no strongly feasible candidate: nothing to synthesise
     Qs, Rs, infos = efdisyn(m, S, poles=POLES, fd_freq=freqs)
     for R, row, info, lo in zip(Rs, S, infos, least[rd > 0], strict=True):
         for f in freqs:
@@ -264,8 +240,7 @@ def test_strong_structure_at_frequencies(seed, w):
 def _check_full_basis(seed):
     rng, m = _plant(seed)
     S, rd, orders, _ = _feasible_rows(rng, m, nrows=2)
-    if S.shape[0] == 0:
-        return
+    assume(S.shape[0] > 0)
     for simple in (False, True):
         Qs, Rs, infos = efdisyn(m, S, minimal=False, simple=simple, poles=POLES)
         A = m.matrices()[0]
@@ -289,8 +264,7 @@ def test_full_and_simple_basis_filters(seed):
 def test_nullspace_routes_agree(seed):
     rng, m = _plant(seed)
     S, _, _, least = _feasible_rows(rng, m)
-    if S.shape[0] == 0:
-        return
+    assume(S.shape[0] > 0)
     for route in (True, False):
         Qs, Rs, infos = efdisyn(m, S, poles=POLES, nullspace=route)
         assert [i.order for i in infos] == least.tolist()
@@ -329,4 +303,4 @@ def test_regression_seed_85583_staircase_rank_decision():
     np.testing.assert_allclose(np.sort(np.linalg.eigvals(Qs[0].sys.A).real), np.sort(POLES[:2]),
                                rtol=1e-6)
     # the whole check of the property test on this seed
-    _check_plant(85583)
+    _check_plant(85583, in_property=False)

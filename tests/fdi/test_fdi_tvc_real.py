@@ -23,12 +23,25 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 import pytest
-from fdi_systems import decoupling_error, eval_sys
+from fdi_systems import decoupling_error, eval_sys, oracle_least_order
 
 from tvcfdi.fdi import efdisyn, fdimodset, fdisspec, fditspec
 from tvcfdi.tvc import load_params, synthesis_model
 
 BOUND = 1e-12  # see the module docstring
+#: ab08nd's relative rank tolerance for the least-order oracle on these plants. Its default
+#: (about n eps) misjudges row f_omega_m of cases 3 and 5 (left index 4: the unscaled pencil's
+#: entries span seven decades; the block-Toeplitz system of the degree-3 solutions has its null
+#: vector at 4e-19 and its next singular value at 8e-8, relative), and from 1e-9 up it loses a
+#: structural term of case 3. The oracle is the same for every tolerance in [1e-12, 1e-10]
+#: (test_least_order_oracle_is_stable), so it is not tuned to a knife edge.
+ORACLE_TOL = 1e-11
+
+
+def oracle_orders(m, tol=ORACLE_TOL):
+    """Least order per row of the identity bank, from the ab08nd oracle."""
+    mf = len(m.faults)
+    return [oracle_least_order(m, [j for j in range(mf) if j != i], tol)[0] for i in range(mf)]
 
 
 def real_tvc(case: str, disturbance: str = "motor"):
@@ -44,20 +57,28 @@ def _grid(m):
     return [1j * w for w in np.logspace(np.log10(ev.min()) - 1, np.log10(ev.max()) + 1, 9)]
 
 
-@pytest.mark.parametrize(
-    "case, disturbance, orders",
-    [
-        ("case1", "motor", [1, 0, 1]),
-        ("case1", "nozzle", [1, 0, 1]),
-        ("case3", "motor", [3, 3, 1]),
-        ("case5", "motor", [1, 0, 1, 3]),
-    ],
-)
-def test_identity_bank_on_real_model(case, disturbance, orders):
+CASES = [("case1", "motor"), ("case1", "nozzle"), ("case3", "motor"), ("case5", "motor")]
+
+
+@pytest.mark.parametrize("case, disturbance", CASES)
+def test_least_order_oracle_is_stable(case, disturbance):
+    m = real_tvc(case, disturbance)
+    assert oracle_orders(m, 1e-12) == oracle_orders(m) == oracle_orders(m, 1e-10)
+
+
+def test_case1_orders_are_the_papers():
+    # Table 1 of the paper: the case-1 bank has orders [1, 0, 1]; the oracle agrees
+    for disturbance in ("motor", "nozzle"):
+        assert oracle_orders(real_tvc("case1", disturbance)) == [1, 0, 1]
+
+
+@pytest.mark.parametrize("case, disturbance", CASES)
+def test_identity_bank_on_real_model(case, disturbance):
     m = real_tvc(case, disturbance)
     mf = len(m.faults)
     Qs, Rs, infos = efdisyn(m, np.eye(mf), poles=[-10], fd_freq=0)
-    assert [i.order for i in infos] == orders
+    # least orders from the ab08nd oracle (not from this code's own output)
+    assert [i.order for i in infos] == oracle_orders(m)
     assert all(np.array_equal(i.S, np.eye(mf, dtype=bool)[[k]]) for k, i in enumerate(infos))
     # structure recomputed from the internal forms: strong at DC, weak everywhere
     S0 = np.vstack([fdisspec(R, 0.0) for R in Rs]).astype(int)

@@ -34,7 +34,7 @@ import warnings
 import control as ct
 import numpy as np
 
-from tvcfdi.lti.nullspace import observable_pair, pole_nullspace
+from tvcfdi.lti.nullspace import observable_pair, pole_nullspace, refine_toward_null
 from tvcfdi.lti.pencil import glnull, pencil_rank
 from tvcfdi.lti.ss import eval_ss, freq_point, glcf, minimal_part, minreal
 from tvcfdi.lti.threads import single_blas_thread
@@ -366,7 +366,8 @@ def _polish(A, B, C, D, M0, N0, steps: int = 2):
     of ``(B, D)`` satisfying them is applied (residual in extended precision, as in
     :func:`tvcfdi.lti.nullspace._refine_null`). A correction larger than ``1e-6``
     relative would not be a polish (e.g. ``(A, C)`` not observable): then the rows are
-    returned unchanged.
+    returned unchanged. The refinement itself is
+    :func:`tvcfdi.lti.nullspace.refine_toward_null`, the one used for the null vectors.
     """
     n, r = B.shape
     q, k = D.shape[0], M0.shape[1]
@@ -392,11 +393,7 @@ def _polish(A, B, C, D, M0, N0, steps: int = 2):
     u, sv, vt = np.linalg.svd(T, full_matrices=False)
     keep = sv > sv[0] * max(T.shape) * np.finfo(float).eps
     u, sv, vt = u[:, keep], sv[keep], vt[keep]
-    Tl = T.astype(np.longdouble)
-    x = x0.copy()
-    for _ in range(steps):
-        res = np.asarray(Tl @ x.astype(np.longdouble), dtype=float)
-        x = x - vt.T @ ((u.T @ res) / sv)
+    x = refine_toward_null(T, x0, u, sv, vt, steps)
     if np.linalg.norm(x - x0) > POLISH_MAX_CORRECTION * np.linalg.norm(x0):
         return B, D
     x = x * w

@@ -301,67 +301,37 @@ def _refine_null(K, u, sv, vt, rank, steps: int = 2) -> np.ndarray:
     X = vt[rank:].T.copy()
     if X.shape[1] == 0 or rank == 0:
         return X.T
-    Kl = K.astype(np.longdouble)
-    U1, s1, V1 = u[:, :rank], sv[:rank], vt[:rank]
-    for _ in range(steps):
-        res = np.asarray(Kl @ X.astype(np.longdouble), dtype=float)
-        X = X - V1.T @ ((U1.T @ res) / s1[:, None])
-    return X.T
+    return refine_toward_null(K, X, u[:, :rank], sv[:rank], vt[:rank], steps).T
 
 
-def fault_constraints(L: np.ndarray, c: np.ndarray, b: np.ndarray, lam=None) -> np.ndarray:
-    """Linear constraints on ``x = [vec_r(beta), delta]`` expressing ``w(s) b = 0``.
+def refine_toward_null(K, X, U1, s1, V1, steps: int = 2) -> np.ndarray:
+    """Iterative refinement ``X <- X - K^+ (K X)`` of approximate solutions of ``K X = 0``.
 
-    With ``lam=None`` the rows express ``w(s) b == 0`` identically (``beta b = 0``
-    and ``delta b = 0``); otherwise they express ``w(lam) b = 0`` at the point
-    ``lam`` (real and imaginary parts).
+    ``K^+ = V1^T diag(1/s1) U1^T`` from a truncated SVD already computed (the rank part);
+    the residual ``K X`` is accumulated in extended precision (``np.longdouble``), so each
+    step removes the component of ``X`` in the row space of ``K`` down to the rounding level
+    of the data. ``X`` is a vector or a matrix of columns. Shared by the null vectors of
+    :func:`_null_rows` and the least-squares polish of the synthesis.
 
     Examples
     --------
-    >>> L, c = observable_pair([-1.0])
-    >>> fault_constraints(L, c, np.array([1.0, 0.0])).shape
-    (2, 4)
+    >>> import numpy as np
+    >>> K = np.array([[1.0, 1.0]])
+    >>> u, sv, vt = np.linalg.svd(K, full_matrices=False)
+    >>> refine_toward_null(K, np.array([1.0, -0.9]), u, sv, vt).round(12).tolist()
+    [0.95, -0.95]
     """
-    eta = L.shape[0]
-    b = np.asarray(b).ravel()
-    r = b.size
-    if lam is None:
-        b = b.real.astype(float)
-        rows = np.zeros((eta + 1, eta * r + r))
-        for e in range(eta):
-            rows[e, e * r : (e + 1) * r] = b
-        rows[eta, eta * r :] = b
-        return rows
-    phi = (c @ np.linalg.inv(lam * np.eye(eta) - L)).ravel() if eta else np.zeros(0)
-    row = np.concatenate([np.kron(phi, b), b.astype(complex)])
-    if not np.any(row.imag):
-        return row.real.reshape(1, -1)
-    return np.vstack([row.real, row.imag])
-
-
-def _pole_system(M0, N0, L, c):
-    """Constant equations ``K x = 0`` on ``x = [vec_r(beta), delta]`` and their reference norm."""
-    r, k = M0.shape
-    eta = L.shape[0]
-    nb = eta * r
-    # row-major vectorisation: vec_r(X M) = (I kron M^T) vec_r(X);
-    # vec_r(L X N) = (L kron N^T) vec_r(X)
-    blocks = []
-    if eta:
-        blocks.append(
-            np.hstack([np.kron(np.eye(eta), M0.T) - np.kron(L, N0.T), np.zeros((eta * k, r))])
-        )
-        blocks.append(np.hstack([-np.kron(c, N0.T), M0.T]))
-    else:
-        blocks.append(M0.T)
-    blocks.append(np.hstack([np.zeros((k, nb)), N0.T]))
-    K = np.vstack(blocks) if blocks else np.zeros((0, nb + r))
-    ref = max(np.linalg.norm(np.hstack([M0, N0]), 2), np.linalg.norm(L, 2) if eta else 0.0)
-    return K, ref
+    Kl = K.astype(np.longdouble)
+    X = np.array(X, dtype=float, copy=True)
+    for _ in range(steps):
+        res = np.asarray(Kl @ X.astype(np.longdouble), dtype=float)
+        corr = (U1.T @ res) / (s1[:, None] if X.ndim == 2 else s1)
+        X = X - V1.T @ corr
+    return X
 
 
 def pole_nullspace(M0, N0, poles, tol: TolerancePolicy | None = None,
-                   extra: np.ndarray | None = None, scale: float = 1.0) -> PoleNullspace:
+                   scale: float = 1.0) -> PoleNullspace:
     """All proper left annihilators of ``M0 - s N0`` with denominator ``prod(s - poles)``.
 
     Parameters
@@ -372,19 +342,14 @@ def pole_nullspace(M0, N0, poles, tol: TolerancePolicy | None = None,
         The ``eta`` prescribed poles (``eta = 0`` gives constant vectors).
     tol : TolerancePolicy, optional
         Rank policy; reference is the norm of the assembled linear system.
-    extra : ndarray, optional
-        Additional homogeneous constraint rows on ``x = [vec_r(beta), delta]``
-        (e.g. from :func:`fault_constraints`); each is scaled to the norm of
-        the pencil equations so that one rank decision covers all rows.
     scale : float
         Frequency scale of the pole-free route (below).
 
-    Without ``extra`` the space is computed pole-free, as the polynomial
-    solutions of degree ``<= eta`` (:func:`poly_nullspace`, rank decision
-    independent of ``poles``) mapped exactly to ``n(s)/d(s)``
-    (:meth:`PolyNullspace.realize`); so its dimension does not depend on the
-    poles. With ``extra`` (constraints on ``[vec_r(beta), delta]``) the
-    constant equations above are solved directly.
+    The space is computed pole-free, as the polynomial solutions of degree
+    ``<= eta`` (:func:`poly_nullspace`, rank decision independent of ``poles``)
+    mapped exactly to ``n(s)/d(s)`` (:meth:`PolyNullspace.realize`); so its
+    dimension does not depend on the poles. Constraints are imposed on the
+    polynomial space (:func:`poly_nullspace` ``extra``, :func:`constraint_is_active`).
 
     Returns
     -------
@@ -401,18 +366,5 @@ def pole_nullspace(M0, N0, poles, tol: TolerancePolicy | None = None,
     1
     """
     tol = tol or TolerancePolicy()
-    if extra is None:
-        pl = list(poles) if len(poles) else []
-        return poly_nullspace(M0, N0, len(pl), tol, scale=scale).realize(pl)
-    M0 = np.atleast_2d(np.asarray(M0, dtype=float))
-    N0 = np.atleast_2d(np.asarray(N0, dtype=float))
-    r, k = M0.shape  # vector length r
-    L, c = observable_pair(poles)
-    eta = L.shape[0]
-    nb = eta * r
-    K, ref = _pole_system(M0, N0, L, c)
-    X = _null_rows(K, ref, extra, tol)  # q x (nb + r)
-    q = X.shape[0]
-    betas = X[:, :nb].reshape(q, eta, r)
-    deltas = X[:, nb:]
-    return PoleNullspace(L=L, c=c, betas=betas, deltas=deltas)
+    pl = list(poles) if len(poles) else []
+    return poly_nullspace(M0, N0, len(pl), tol, scale=scale).realize(pl)

@@ -189,45 +189,6 @@ def controllable_basis(A, b, thr: float) -> np.ndarray:
     return Kb
 
 
-def entry_is_zero(A, b, c, d, fd_tol: float = 1e-4, row_ref: float | None = None) -> bool:
-    """Structural zero test for a SISO channel ``c (sI-A)^{-1} b + d``.
-
-    The input column ``[b; d]`` is normalised to unit norm; the channel is
-    zero when both ``|d|`` and ``||c K||`` (``K`` an orthonormal basis of the
-    controllable subspace) are at most ``fd_tol * row_ref`` (``row_ref``
-    defaults to ``||[c, d]||``). This is the weak-detection test of the
-    tolerance policy.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> entry_is_zero(np.diag([-1.0, -2.0]), np.array([1.0, 0.0]), np.array([0.0, 1.0]), 0.0)
-    True
-    """
-    A = np.atleast_2d(np.asarray(A, dtype=float))
-    n = A.shape[0] if A.size else 0
-    b = np.asarray(b, dtype=float).reshape(n)
-    c = np.asarray(c, dtype=float).reshape(n)
-    d = float(np.asarray(d).reshape(()))
-    scale = float(np.sqrt(b @ b + d * d))
-    if scale == 0.0:
-        return True
-    b = b / scale
-    d = d / scale
-    ref = row_ref if row_ref is not None else float(np.sqrt(c @ c + d * d))
-    if ref == 0.0:
-        return True
-    if abs(d) > fd_tol * ref:
-        return False
-    if n == 0:
-        return True
-    thr = 1e3 * np.finfo(float).eps * max(1.0, np.linalg.norm(A, 2))
-    K = controllable_basis(A, b.reshape(n, 1), thr)
-    if K.shape[1] == 0:
-        return True
-    return bool(np.linalg.norm(c @ K) <= fd_tol * ref)
-
-
 def _ab08nd_ldwork(n: int, m: int, p: int) -> int:
     # slycot's default (n + 3 max(m, p)) is below the LAPACK minimum for some shapes
     s = n + max(m, p)
@@ -258,10 +219,11 @@ def gzero(sys, tol: TolerancePolicy | None = None) -> np.ndarray:
     return np.sort_complex(z.astype(complex))
 
 
-def ab08nd_kronecker(A, B, C, D):
+def ab08nd_kronecker(A, B, C, D, tol: float = 0.0):
     """Left and right Kronecker indices and normal rank reported by slycot ``ab08nd``.
 
-    Returns ``(kronl, kronr, rank)``.
+    ``tol`` is ab08nd's relative tolerance of its rank decisions (``0``: its default,
+    about ``n eps``). Returns ``(kronl, kronr, rank)``.
 
     Examples
     --------
@@ -275,7 +237,7 @@ def ab08nd_kronecker(A, B, C, D):
     n = A.shape[0]
     B = np.asarray(B, dtype=float).reshape(n, m)
     C = np.asarray(C, dtype=float).reshape(p, n)
-    out = slycot.ab08nd(n, m, p, A, B, C, D, ldwork=_ab08nd_ldwork(n, m, p))
+    out = slycot.ab08nd(n, m, p, A, B, C, D, tol=tol, ldwork=_ab08nd_ldwork(n, m, p))
     rank, nkror, nkrol, kronr, kronl = out[1], out[3], out[4], out[6], out[7]
     return (
         sorted(int(k) for k in kronl[:nkrol]),
