@@ -30,13 +30,13 @@ import scipy.optimize as so
 from fdi_systems import stable_rss, tvc_case5, varga_52, varga_54
 
 from tvcfdi.fdi import (
-    FDIFilterIF,
     FDIInfeasibleError,
     FDINumericalError,
     FDISynthesisError,
     efdisyn,
     efdsyn,
     fdichkspec,
+    fdifeval,
     fdigenspec,
     fdimodset,
     fdiscond,
@@ -237,14 +237,11 @@ def _internal_form(seed, q_orders=(3,)):
     rng = np.random.default_rng(seed)
     A, B, C, D = stable_rss(rng, 3, 1, 6)
     G = ct.ss(A, B, C, D)
-    Ge = ct.ss(A, B, np.vstack([C, np.zeros((2, 3))]),
-               np.vstack([D, np.hstack([np.eye(2), np.zeros((2, 4))])]))
+    sysf1 = fdimodset(G, controls=[0, 1], disturbances=[2], faults=[3, 4], noise=[5])
     Rs = []
     for nq in q_orders:
-        Aq, Bq, Cq, Dq = stable_rss(rng, nq, 1, 3)
-        R = ct.series(Ge, ct.ss(Aq, Bq, Cq, Dq))
         # inputs of R: [u1 u2 d f1 f2 w]; faults 3, 4, noise 5
-        Rs.append(FDIFilterIF(R, faults=[3, 4], noise=[5]))
+        Rs.append(fdifeval(ct.ss(*stable_rss(rng, nq, 1, 3)), sysf1))
     return G, Rs
 
 
@@ -297,12 +294,11 @@ def test_ref_fdisspec_random_bank():
     # @time S2 = fditspec(R); @test S2 == ([1  1 ; 1  1] .> 0)
     # (a bank: one structure row per filter, i.e. block = true per filter)
     rng = np.random.default_rng(7)
-    A, B, C, D = stable_rss(rng, 3, 1, 6)
-    Ge = ct.ss(A, B, np.vstack([C, np.zeros((2, 3))]),
-               np.vstack([D, np.hstack([np.eye(2), np.zeros((2, 4))])]))
+    sysf1 = fdimodset(ct.ss(*stable_rss(rng, 3, 1, 6)), controls=[0, 1], disturbances=[2],
+                      faults=[3, 4], aux=[5])
     rows_s, rows_w = [], []
-    for nq, q in ((3, 1), (2, 2)):
-        R = FDIFilterIF(ct.series(Ge, ct.ss(*stable_rss(rng, nq, q, 3))), faults=[3, 4])
+    Q = [ct.ss(*stable_rss(rng, nq, q, 3)) for nq, q in ((3, 1), (2, 2))]
+    for R in fdifeval(Q, sysf1):
         rows_s.append(fdisspec(R, [0.0, 1.0], fd_gain_tol=1e-5, block=True)[0])
         rows_w.append(fditspec(R, block=True)[0])
     assert ints(rows_s) == ints(rows_w) == [[1, 1], [1, 1]]

@@ -19,7 +19,15 @@ from fdi_systems import oracle_least_order as _oracle_least_order
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from tvcfdi.fdi import efdisyn, fdichkspec, fdigenspec, fdimodset, fdisspec, fditspec
+from tvcfdi.fdi import (
+    efdisyn,
+    fdichkspec,
+    fdifeval,
+    fdigenspec,
+    fdimodset,
+    fdisspec,
+    fditspec,
+)
 from tvcfdi.lti import ab08nd_kronecker, hinfnorm, minreal
 
 POLES = [-1.0, -2.0, -3.0, -4.0, -5.0, -6.0]
@@ -82,12 +90,11 @@ def _check_plant(seed: int, in_property: bool = True):
         # ... and after forming the product and a minimal realisation
         mu = len(m.controls)
         if mu + len(cols):
-            Ge = ct.ss(A, B[:, list(m.controls) + cols],
-                       np.vstack([C, np.zeros((mu, A.shape[0]))]),
-                       np.vstack([D[:, list(m.controls) + cols],
-                                  np.hstack([np.eye(mu), np.zeros((mu, len(cols)))])]))
-            Rud = ct.series(Ge, Qs[i].sys)
-            Ar, Br, Cr, Dr = minreal(Rud.A, Rud.B, Rud.C, Rud.D, tol=1e-7)
+            ud = list(m.controls) + cols
+            Ge = ct.ss(A, B[:, ud], np.vstack([C, np.zeros((mu, A.shape[0]))]),
+                       np.vstack([D[:, ud], np.hstack([np.eye(mu), np.zeros((mu, len(cols)))])]))
+            R = fdifeval(Qs[i], m).sys  # R = Q [G; I 0] over every input of the model
+            Ar, Br, Cr, Dr = minreal(R.A, R.B[:, ud], R.C, R.D[:, ud], tol=1e-7)
             gq, ge = hinfnorm(Qs[i].sys), hinfnorm(Ge)
             gr = hinfnorm(ct.ss(Ar, Br, Cr, Dr)) if Ar.shape[0] else np.abs(Dr).max()
             assert gr <= 1e-8 * gq * ge

@@ -11,6 +11,7 @@ from .analysis import (
 )
 from .errors import FDIInfeasibleError, FDINumericalError, FDISynthesisError
 from .model import FDIModel, fdimodset
+from .objects import fdifeval
 from .options import FDIOptions
 from .performance import fdiscond, fdisspec, fditspec
 from .synthesis import (
@@ -34,6 +35,7 @@ __all__ = [
     "efdisyn",
     "efdsyn",
     "fdichkspec",
+    "fdifeval",
     "fdigenspec",
     "fdimodset",
     "fdiscond",

@@ -116,3 +116,48 @@ class SynthesisInfo:
     hdesign: np.ndarray
     order: int
     poles: np.ndarray
+
+
+def fdifeval(Q, sysf, *, minimal: bool = False, atol: float = 0.0):
+    """Internal form of a filter on a synthesis model: ``R = Q [[G], [I_u, 0]]`` (``fdIFeval``).
+
+    ``Q`` acts on ``[y; u]`` (an :class:`FDIFilter`, a ``control.StateSpace`` with
+    ``p + mu`` inputs, or a list of either: a bank, giving a list); ``sysf`` is the
+    :class:`~tvcfdi.fdi.model.FDIModel` with ``y = G [u; d; f; w; aux]``. The result has
+    every input of ``sysf`` (named as there) with the model's ``faults``, ``noise`` and
+    ``aux`` indices, so the control and disturbance columns of ``R`` show what the filter
+    fails to decouple (zero for an exact design). With ``minimal`` the product is reduced
+    to a minimal realisation (``tb01pd``, rank tolerance ``atol``; 0 selects its default).
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np
+    >>> from tvcfdi.fdi import fdimodset
+    >>> m = fdimodset(ct.ss(-1.0, 1.0, [[1.0], [1.0]], 0.0), controls=[0], faults_sen=[0, 1])
+    >>> Q = ct.ss([], [], [], [[1.0, -1.0, 0.0]])  # r = y1 - y2: u decoupled
+    >>> R = fdifeval(Q, m)
+    >>> R.faults, np.round(R.sys.D, 12).tolist()
+    ([1, 2], [[0.0, 1.0, -1.0]])
+    """
+    from tvcfdi.lti.ss import minreal
+
+    if isinstance(Q, list | tuple):
+        return [fdifeval(q, sysf, minimal=minimal, atol=atol) for q in Q]
+    qs = Q.sys if isinstance(Q, FDIFilter) else Q
+    G = sysf.sys
+    p, m, mu = G.noutputs, G.ninputs, len(sysf.controls)
+    if qs.ninputs != p + mu:
+        raise ValueError(f"the filter has {qs.ninputs} inputs; [y; u] of the model has "
+                         f"{p + mu}")
+    sel = np.zeros((mu, m))
+    sel[np.arange(mu), list(sysf.controls)] = 1.0
+    A, B = np.asarray(G.A, dtype=float), np.asarray(G.B, dtype=float)
+    Ge = ct.ss(A, B, np.vstack([np.asarray(G.C, dtype=float), np.zeros((mu, A.shape[0]))]),
+               np.vstack([np.asarray(G.D, dtype=float), sel]), G.dt)
+    R = ct.series(Ge, ct.ss(qs.A, qs.B, qs.C, qs.D, qs.dt))
+    if minimal and R.nstates:
+        R = ct.ss(*minreal(R.A, R.B, R.C, R.D, tol=atol), R.dt)
+    R = ct.ss(R.A, R.B, R.C, R.D, R.dt, inputs=list(G.input_labels),
+              outputs=list(qs.output_labels))
+    return FDIFilterIF(sys=R, faults=list(sysf.faults), noise=list(sysf.noise),
+                       aux=list(sysf.aux))
