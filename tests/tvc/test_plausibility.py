@@ -486,7 +486,9 @@ def _fdi_answers(p: ParameterSet, case: str, rtol: float):
 #: 1221 random sets it was the compliance damper, judged absent (the least orders of c_s = 0).
 #: With rtol = 1e-13 the library agrees with the oracle. The parameter rules cannot single these
 #: sets out (their modes, stiffness ratio and damping are ordinary), so the defect is the FDI
-#: library's to fix; see test_known_fdi_defect_case3_strong_isolation.
+#: library's to fix. The case-3 one is fixed (test_case3_strong_isolation_on_the_former_defect_
+#: set); the property test still reports, as an xfail, any set where the default tolerance
+#: disagrees with the oracle and rtol = 1e-13 agrees.
 KNOWN_DEFECT = ("FDI library: its default rank tolerance misjudges a structural term "
                 "(rtol=1e-13 agrees)")
 _known_hits: list[str] = []
@@ -564,8 +566,9 @@ def test_oracle_on_the_known_defect_set():
     assert _fdi_answers(p, "case3", rtol=1e-13) == (flags, orders)
 
 
-@pytest.mark.xfail(strict=True, reason=KNOWN_DEFECT)
-def test_known_fdi_defect_case3_strong_isolation():
+def test_case3_strong_isolation_on_the_former_defect_set():
+    # a strict xfail until the FDI library measured the strong (DC) constraint on the solution
+    # space rather than on the ill-conditioned polynomial system (issue 10); now it agrees
     from tvcfdi.tvc.table1 import analyze_case
 
     row = analyze_case(parse_params(_edited(_raw(), **DEFECT_SET)), "case3")
