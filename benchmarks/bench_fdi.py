@@ -13,7 +13,8 @@
 
 * ``fdigenspec`` on case study CS1_1 of FaultDetectionTools.jl (21 states, 10 outputs, 22
   controls, 3 disturbances, 8 actuator faults; weak, and strong at 0 with
-  ``fd_gain_tol=1e-3``), skipped where ``../shared/data/fdt/cs1data.jld2`` (or ``h5py``) is
+  ``fd_gain_tol=1e-3``), skipped where FaultDetectionTools.jl's data file ``cs1data.jld2``
+  (its case studies' data, not shipped here) is not beside the checkout or ``h5py`` is
   absent, and on the linearised Boeing 747 of the reference's ``test_fdigenspec.jl`` (5
   states, 9 controls, 5 faults, with the reference's options), each with ``ab08nd`` and
   ``ss2tf`` on the same plant in the same run (groups ``fdigenspec-cs1``,
