@@ -316,16 +316,7 @@ def _stabilize_rows(A, B, C, D, nq: int, tol: TolerancePolicy, dt, target: float
             factors.append(None)
     if not changed:
         return None
-    nx = [r[0].shape[0] for r in rows]
-    At = np.zeros((sum(nx), sum(nx)))
-    Bt = np.vstack([r[1] for r in rows]) if sum(nx) else np.zeros((0, B.shape[1]))
-    Ct = np.zeros((len(rows), sum(nx)))
-    pos = 0
-    for k, r in enumerate(rows):
-        At[pos:pos + nx[k], pos:pos + nx[k]] = r[0]
-        Ct[k, pos:pos + nx[k]] = r[2]
-        pos += nx[k]
-    Dt = np.vstack([r[3] for r in rows])
+    At, Bt, Ct, Dt = _stack_single_rows(rows, B.shape[1])
     Q = minreal(At, Bt[:, :nq], Ct, Dt[:, :nq])
     R = (At, Bt[:, nq:], Ct, Dt[:, nq:])
     return Q, R, factors
@@ -346,15 +337,22 @@ def _fold_factor(wref, factors):
         B = np.vstack([Bw, BM @ Dw[[k]]])
         C = np.hstack([DM @ Cw[[k]], CM])
         blocks.append((A, B, C, DM @ Dw[[k]]))
-    n = [b[0].shape[0] for b in blocks]
-    A = np.zeros((sum(n), sum(n)))
-    C = np.zeros((len(blocks), sum(n)))
+    return _stack_single_rows(blocks, Bw.shape[1])
+
+
+def _stack_single_rows(rows, n_in: int):
+    """One realisation of single-output rows ``(A_k, B_k, C_k, D_k)`` side by side: ``A``
+    block diagonal, ``B`` and ``D`` stacked, row ``k`` of ``C`` reading block ``k``."""
+    nx = [r[0].shape[0] for r in rows]
+    A = np.zeros((sum(nx), sum(nx)))
+    B = np.vstack([r[1] for r in rows]) if sum(nx) else np.zeros((0, n_in))
+    C = np.zeros((len(rows), sum(nx)))
     pos = 0
-    for k, b in enumerate(blocks):
-        A[pos:pos + n[k], pos:pos + n[k]] = b[0]
-        C[k, pos:pos + n[k]] = b[2]
-        pos += n[k]
-    return A, np.vstack([b[1] for b in blocks]), C, np.vstack([b[3] for b in blocks])
+    for k, r in enumerate(rows):
+        A[pos:pos + nx[k], pos:pos + nx[k]] = r[0]
+        C[k, pos:pos + nx[k]] = r[2]
+        pos += nx[k]
+    return A, B, C, np.vstack([r[3] for r in rows])
 
 
 def _polish(A, B, C, D, M0, N0, steps: int = 2):
