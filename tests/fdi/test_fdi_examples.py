@@ -141,7 +141,7 @@ def test_tvc_case1_filter_shapes(tvc1):
         q3 = eval_sys(Qs[2].sys, lam)[0]
         assert np.abs(q3[:3]).max() < 1e-8 * np.abs(q3).max()
         assert q3[3] / q3[4] == pytest.approx(-(Lm * lam + Rm), rel=1e-8)
-    scond, beta, gamma = fdiscond(Rs[2], SFDI=[[0, 0, 1]], freq=[0.0])
+    scond, beta, gamma = fdiscond(Rs[2], SFDI=[[0, 0, 1]], fd_freq=[0.0])
     assert scond[0] == pytest.approx(1.0)
     assert is_strongly_detectable(m, [0.0])
     assert is_strongly_isolable(m, freqs=[0.0])

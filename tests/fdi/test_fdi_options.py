@@ -168,7 +168,7 @@ def test_analysis_on_plain_statespace_and_scond():
     assert fdisspec(R, 1.0).astype(int).tolist() == [[1, 1]]
     scond, beta, gamma = fdiscond(R)
     assert beta[0] == pytest.approx(1.0, rel=1e-6) and gamma[0] == pytest.approx(1.0, rel=1e-6)
-    scond, beta, gamma = fdiscond(R, freq=[0.0])
+    scond, beta, gamma = fdiscond(R, fd_freq=[0.0])
     assert beta[0] == pytest.approx(0.0, abs=1e-12) and gamma[0] == pytest.approx(1.0)
 
 
@@ -245,9 +245,30 @@ def test_detection_option_defaults_are_defined_once():
                  "is_strongly_isolable", "fditspec", "fdisspec"):
         params = inspect.signature(getattr(fdi, name)).parameters
         for opt, default in shared.items():
+            if name == "fdisspec" and opt == "fd_freq":
+                # the strong structure *at* a frequency: DC by default, as Varga's fdisspec;
+                # None (no strong requirement, the shared default) has no meaning there
+                assert params[opt].default == 0.0
+                continue
             if opt in params:
                 assert params[opt].default == default, (name, opt)
     for name in ("efdsyn", "efdisyn"):
         params = inspect.signature(getattr(fdi, name)).parameters
         kw = {k: p.default for k, p in params.items() if p.kind is inspect.Parameter.KEYWORD_ONLY}
         assert kw == SYNTHESIS_OPTIONS, name
+
+
+def test_the_frequency_option_has_one_spelling():
+    # fd_freq everywhere (efdisyn, fdichkspec, fdigenspec, fdisspec, fdiscond); the former
+    # freq= of fdisspec and fdiscond still works for one release, with a DeprecationWarning
+    import control as ct
+
+    from tvcfdi.fdi import fdiscond, fdisspec
+
+    R = ct.ss([[-1.0]], [[1.0, 2.0]], [[1.0]], [[0.0, 0.0]])
+    with pytest.warns(DeprecationWarning, match="fd_freq"):
+        old = fdisspec(R, freq=[0.0, 1.0])
+    np.testing.assert_array_equal(old, fdisspec(R, fd_freq=[0.0, 1.0]))
+    with pytest.warns(DeprecationWarning, match="fd_freq"):
+        old_cond = fdiscond(R, freq=[1.0])
+    np.testing.assert_array_equal(old_cond, fdiscond(R, fd_freq=[1.0]))

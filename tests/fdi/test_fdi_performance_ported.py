@@ -281,7 +281,7 @@ def test_ref_fdscond_on_random_internal_forms(seed):
     assert scond[0] == pytest.approx(min(h) / max(h), rel=1e-6)
     for freq in ([0.0], [0.0, 3.0, 5.0]):
         g = [abs(complex(Rf(1j * w)[0, j])) for w in freq for j in range(2)]
-        scond, beta, gamma = fdiscond(R, freq=freq)
+        scond, beta, gamma = fdiscond(R, fd_freq=freq)
         # beta and gamma over the faults AND the frequencies (fdhinfminus/fdhinfmax)
         assert beta[0] == pytest.approx(min(g), rel=1e-10)
         assert gamma[0] == pytest.approx(max(g), rel=1e-10)
@@ -379,14 +379,14 @@ def test_synthesis_structure_agrees_with_fault_channels_on_random_plants(seed):
 def test_fdiscond_with_axis_poles(axis_synthesis):
     _, (Q, R, _) = axis_synthesis
     # at 1 rad/s: |q/j| = |q| and |q/(1+j)| = |q|/sqrt 2, whatever q: scond = 1/sqrt 2
-    scond, beta, gamma = fdiscond(R, freq=[1.0])
+    scond, beta, gamma = fdiscond(R, fd_freq=[1.0])
     assert scond[0] == pytest.approx(2**-0.5, rel=1e-9)
     assert gamma[0] == pytest.approx(beta[0] * 2**0.5, rel=1e-9) and beta[0] > 0
     # over frequency the integrator's gain is unbounded: an error, never (0, 0, 0)
     with pytest.raises(ValueError, match="pole on the stability boundary"):
         fdiscond(R)
     with pytest.raises(ValueError, match="pole at frequency 0"):
-        fdiscond(R, freq=[0.0, 1.0])
+        fdiscond(R, fd_freq=[0.0, 1.0])
 
 
 def test_synthesis_keeps_axis_poles_out_of_strong_detection():

@@ -158,8 +158,9 @@ def fditspec(R, fd_tol: float = DEFAULTS.fd_tol, *, block: bool = False) -> np.n
 
 
 @single_blas_thread
-def fdisspec(R, freq=0.0, fd_tol: float = DEFAULTS.fd_tol,
-             fd_gain_tol: float = DEFAULTS.fd_gain_tol, *, block: bool = False) -> np.ndarray:
+def fdisspec(R, fd_freq=0.0, fd_tol: float = DEFAULTS.fd_tol,
+             fd_gain_tol: float = DEFAULTS.fd_gain_tol, *, block: bool = False,
+             freq=None) -> np.ndarray:
     """Strong structure matrix at one frequency (or the AND over several).
 
     ``S[i, j]`` is ``True`` when ``R_ij`` is structurally nonzero
@@ -182,8 +183,10 @@ def fdisspec(R, freq=0.0, fd_tol: float = DEFAULTS.fd_tol,
     ``peak`` is :func:`tvcfdi.lti.ss.peak_gain` of the minimal realisation of the
     channel: its H-infinity (L-infinity) norm, or, when it has poles on the
     imaginary axis (unit circle), the peak on ``Re s = 0.1 wc`` (``|z| = e^0.1``)
-    just outside, which is finite. ``freq = inf`` (continuous time) tests ``R(inf)``.
-    With ``block=True`` the columns are judged (``||R_:j(jw)||`` against the
+    just outside, which is finite. ``fd_freq = inf`` (continuous time) tests ``R(inf)``.
+    ``fd_freq`` is spelt as in :func:`tvcfdi.fdi.efdisyn` and every other function;
+    ``freq=`` is its deprecated former name. With ``block=True`` the columns are judged
+    (``||R_:j(jw)||`` against the
     column's peak), one row.
 
     Examples
@@ -195,11 +198,12 @@ def fdisspec(R, freq=0.0, fd_tol: float = DEFAULTS.fd_tol,
     >>> fdisspec(ct.tf([[[1]], [[1]]], [[[1, 0]], [[1, 0, 4]]]), [1.0]).astype(int).tolist()
     [[1], [1]]
     """
+    fd_freq = _renamed_freq("fdisspec", fd_freq, freq)
     s = _fault_ss(R)
     W = fditspec(R, fd_tol, block=block)
     out = W.copy()
     use_ref = isinstance(R, FDIFilterIF) and R.ref_w is not None and R.ref_g is not None
-    for w in np.atleast_1d(freq):
+    for w in np.atleast_1d(fd_freq):
         lam = _lam(w, s.dt)
         if use_ref:
             val, peak = strong_gains(R, lam, block=block)
@@ -248,12 +252,24 @@ def strong_gains(R: FDIFilterIF, lam, *, block: bool = False) -> tuple[np.ndarra
 
 
 @single_blas_thread
-def fdiscond(R, SFDI=None, freq=None):
+def _renamed_freq(function: str, fd_freq, freq):
+    if freq is None:
+        return fd_freq
+    import warnings
+
+    warnings.warn(f"{function}(freq=...) is deprecated and will be removed in tvcfdi 0.3; "
+                  "use fd_freq=..., the spelling of every FDI function", DeprecationWarning,
+                  stacklevel=3)
+    return freq
+
+
+def fdiscond(R, SFDI=None, fd_freq=None, *, freq=None):
     """Fault sensitivity condition numbers of each residual.
 
     For row ``i`` and the faults ``j`` with ``SFDI[i, j] = 1`` (default: the
     weak structure of ``R``, :func:`fditspec`) the gains are ``||R_ij||_inf``
-    or, if ``freq`` is given, ``|R_ij(jw)|`` for every ``w`` of ``freq``.
+    or, if ``fd_freq`` is given, ``|R_ij(jw)|`` for every ``w`` of ``fd_freq``
+    (``freq=`` is its deprecated former name).
     Returns ``(scond, beta, gamma)`` with ``beta_i`` the smallest and ``gamma_i``
     the largest of those gains (over the faults and the frequencies, as Varga's
     ``fdscond``) and ``scond_i = beta_i / gamma_i`` (1 is ideal).
@@ -262,7 +278,7 @@ def fdiscond(R, SFDI=None, freq=None):
     ------
     ValueError
         If a gain is infinite: a channel with a pole on the imaginary axis (unit
-        circle) without ``freq``, or a pole at a frequency of ``freq``. The
+        circle) without ``fd_freq``, or a pole at a frequency of ``fd_freq``. The
         condition number needs a stable internal form (Varga's ``fdscond`` refuses
         unstable ones); pass frequencies away from the poles.
 
@@ -272,9 +288,10 @@ def fdiscond(R, SFDI=None, freq=None):
     >>> R = ct.ss([[-1.0]], [[1.0, 2.0]], [[1.0]], [[0.0, 0.0]])
     >>> [round(float(x[0]), 6) for x in fdiscond(R)]
     [0.5, 1.0, 2.0]
-    >>> [round(float(x[0]), 6) for x in fdiscond(R, freq=[0.0, 1.0])]  # 1/(s+1), 2/(s+1)
+    >>> [round(float(x[0]), 6) for x in fdiscond(R, fd_freq=[0.0, 1.0])]  # 1/(s+1), 2/(s+1)
     [0.353553, 0.707107, 2.0]
     """
+    freq = _renamed_freq("fdiscond", fd_freq, freq)
     s = _fault_ss(R)
     S = fditspec(R) if SFDI is None else np.atleast_2d(np.asarray(SFDI)).astype(bool)
     p = s.noutputs
@@ -290,7 +307,7 @@ def fdiscond(R, SFDI=None, freq=None):
                     raise ValueError(
                         f"fdiscond: R[{i}, {j}] has a pole on the stability boundary, so its "
                         "H-infinity norm is infinite; the condition number needs a stable "
-                        "internal form (or pass freq away from the poles)")
+                        "internal form (or pass fd_freq away from the poles)")
                 g.append(hinfnorm(ct.ss(Am, Bm, Cm, Dm, s.dt)) if Am.shape[0]
                          else abs(float(Dm[0, 0])))
             else:

@@ -580,7 +580,7 @@ def _run(model, dec_f, det_f, k, opts):
     else:
         S = np.ones((R.sys.noutputs, len(R.faults)), dtype=bool)
         for w in _freqs(opts["fd_freq"]):
-            S &= fdisspec(R, freq=w, fd_tol=opts["fd_tol"], fd_gain_tol=opts["fd_gain_tol"])
+            S &= fdisspec(R, fd_freq=w, fd_tol=opts["fd_tol"], fd_gain_tol=opts["fd_gain_tol"])
     Sw = fditspec(R, fd_tol=opts["fd_tol"])
     names = R.fault_names
     for j in range(len(names)):
