@@ -251,7 +251,6 @@ def strong_gains(R: FDIFilterIF, lam, *, block: bool = False) -> tuple[np.ndarra
     return val, peak
 
 
-@single_blas_thread
 def _renamed_freq(function: str, fd_freq, freq):
     if freq is None:
         return fd_freq
@@ -259,10 +258,11 @@ def _renamed_freq(function: str, fd_freq, freq):
 
     warnings.warn(f"{function}(freq=...) is deprecated and will be removed in tvcfdi 0.3; "
                   "use fd_freq=..., the spelling of every FDI function", DeprecationWarning,
-                  stacklevel=3)
+                  stacklevel=4)  # the caller of the public (wrapped) function
     return freq
 
 
+@single_blas_thread
 def fdiscond(R, SFDI=None, fd_freq=None, *, freq=None):
     """Fault sensitivity condition numbers of each residual.
 
