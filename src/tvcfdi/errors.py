@@ -128,13 +128,14 @@ def _location(loc: Iterable[Any]) -> str:
     return text
 
 
-def problems_from_validation(error: Any, rules: Mapping[str, str] | None = None
-                             ) -> list[Problem]:
+def problems_from_validation(error: Any, rules: Mapping[str, str] | None = None,
+                             container: str = "<object>") -> list[Problem]:
     """One :class:`Problem` per entry of a pydantic ``ValidationError``.
 
     Field paths read as in the file: ``residuals[1].Ad[0][2]``. ``rules`` overrides the
     wording of :data:`PYDANTIC_RULES` for one kind of input (a TOML file says "table" where a
-    JSON file says "object").
+    JSON file says "object"), and ``container`` is what a cross-field rule shows as the value of
+    the object it judges (``"<table>"`` in a TOML file).
 
     Examples
     --------
@@ -163,7 +164,7 @@ def problems_from_validation(error: Any, rules: Mapping[str, str] | None = None
             rule = rule.replace("input should be", "must be").rstrip(".")
         value = MISSING if item["type"] == "missing" else item.get("input", MISSING)
         if isinstance(value, dict):  # a cross-field rule: point at the object, show no dump
-            value = "<object>"
+            value = container
         problems.append(Problem(_location(item["loc"]), value, rule))
     return problems
 

@@ -294,7 +294,7 @@ def parse_definition(data: dict[str, Any], source: str = "<dict>") -> CampaignDe
     try:
         return CampaignDefinition.model_validate(data)
     except ValidationError as error:
-        raise InputError(source, problems_from_validation(error, TOML_RULES),
+        raise InputError(source, problems_from_validation(error, TOML_RULES, container="<table>"),
                          what="campaign file") from None
 
 

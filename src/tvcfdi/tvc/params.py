@@ -32,7 +32,7 @@ from typing import Any, ClassVar, get_args
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from tvcfdi.errors import MISSING, FieldError, InputError, Problem
+from tvcfdi.errors import MISSING, FieldError, InputError, Problem, problems_from_validation
 
 DEFAULT_PARAMS = "callisto_class"
 
@@ -387,27 +387,6 @@ _RULES = {
 }
 
 
-def _problems_from(error: ValidationError, raw: dict[str, Any]) -> list[Problem]:
-    problems = []
-    for item in error.errors():
-        loc = [str(p) for p in item["loc"]]
-        path = ".".join(loc)
-        cause = (item.get("ctx") or {}).get("error")
-        if isinstance(cause, FieldError):  # a cross-field rule that names its field
-            problems.append(Problem(".".join([*loc, cause.field]), cause.value, cause.rule))
-            continue
-        rule = _RULES.get(item["type"])
-        if rule is None:
-            rule = item["msg"].removeprefix("Value error, ")
-            rule = rule[0].lower() + rule[1:] if rule else rule
-            rule = rule.replace("input should be", "must be")
-        value = MISSING if item["type"] == "missing" else item.get("input", MISSING)
-        if isinstance(value, dict):  # a cross-field rule: point at the table, show no dump
-            value = "<table>"
-        problems.append(Problem(path, value, rule))
-    return problems
-
-
 def parse_params(data: dict[str, Any], source: str = "<dict>") -> ParameterSet:
     """Validate a parameter mapping (as read from TOML) into a :class:`ParameterSet`.
 
@@ -449,7 +428,7 @@ def _field_checked(data: dict[str, Any]) -> tuple[ParameterSet | None, list[Prob
     try:
         params = ParameterSet.model_validate({**cleaned, "sources": sources})
     except ValidationError as error:
-        problems.extend(_problems_from(error, cleaned))
+        problems.extend(problems_from_validation(error, _RULES, container="<table>"))
         params = None
     return params, problems
 
