@@ -206,7 +206,11 @@ def _row(ds: Any) -> dict[str, Any]:
 
 def metrics_json(stores: Sequence[Any]) -> str:
     """The summaries of the campaigns, as a JSON array (one object per campaign)."""
-    return json.dumps([_row(ds) for ds in stores], indent=2) + "\n"
+    return _json_text([_row(ds) for ds in stores])
+
+
+def _json_text(rows: Sequence[dict[str, Any]]) -> str:
+    return json.dumps(list(rows), indent=2) + "\n"
 
 
 def metrics_table(stores: Sequence[Any]) -> str:
@@ -227,13 +231,16 @@ def metrics_table(stores: Sequence[Any]) -> str:
     >>> print(metrics_table([ds]).splitlines()[2])
     | x | 2 | range | 1 / 2 | - | - | - | - | - | - |
     """
+    return _table_text([_row(ds) for ds in stores])
+
+
+def _table_text(rows: Sequence[dict[str, Any]]) -> str:
     head = ("| campaign | runs | thresholds | false alarms | detected | correctly isolated | "
             "unisolable | wrongly isolated | worst delay, ms | min margin above threshold |")
     lines = [head, "|" + "---|" * head.count(" | ") + "---|"]
     per = ["", "| campaign | residual | threshold | max \\|r\\|/tau (run) | "
            "min \\|r\\|/tau after onset |", "|---|---|---|---|---|"]
-    for ds in stores:
-        r = _row(ds)
+    for r in rows:
         n = r["faulty_runs"]
         faulty = (f"{r['detected']} / {n}", f"{r['correctly_isolated']} / {n}",
                   f"{r['unisolable']} / {n}", f"{r['wrongly_isolated']} / {n}") if n else \
@@ -278,8 +285,8 @@ def write_report(stores: Sequence[Any], folder: str | os.PathLike[str]) -> list[
             fig = draw[kind](ds)
             for suffix in FORMATS:
                 written.append(save_figure(fig, out / f"{name}-{kind}{suffix}"))
-    for file, text in (("metrics.md", metrics_table(stores)),
-                       ("metrics.json", metrics_json(stores))):
+    rows = [_row(ds) for ds in stores]  # the summaries once, for both tables
+    for file, text in (("metrics.md", _table_text(rows)), ("metrics.json", _json_text(rows))):
         with atomic_path(out / file) as tmp:
             Path(tmp).write_text(text)
         written.append(out / file)
