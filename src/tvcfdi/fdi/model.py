@@ -4,11 +4,15 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TypeAlias
 
 import control as ct
 import numpy as np
 
 from tvcfdi.lti.ss import as_ss
+
+#: Input (or output) selection: one index or name, or a sequence of them.
+InputSpec: TypeAlias = "int | np.integer | str | Sequence[int | np.integer | str] | np.ndarray"
 
 
 @dataclass
@@ -52,24 +56,25 @@ class FDIModel:
         """Names of the control inputs."""
         return [self.sys.input_labels[i] for i in self.controls]
 
-    def matrices(self):
+    def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(A, B, C, D)`` as float arrays."""
         s = self.sys
-        return tuple(np.asarray(x, dtype=float) for x in (s.A, s.B, s.C, s.D))
+        A, B, C, D = (np.asarray(x, dtype=float) for x in (s.A, s.B, s.C, s.D))
+        return A, B, C, D
 
     @property
-    def dt(self):
+    def dt(self) -> float | bool | None:
         """Sampling time (0 for continuous time)."""
         return self.sys.dt
 
 
-def _resolve(spec, labels: Sequence[str], what: str) -> list[int]:
+def _resolve(spec: InputSpec | None, labels: Sequence[str], what: str) -> list[int]:
     if spec is None:
         return []
-    if isinstance(spec, int | np.integer | str):
-        spec = [spec]
+    items: Sequence[int | np.integer | str] = (
+        [spec] if isinstance(spec, int | np.integer | str) else list(spec))
     out: list[int] = []
-    for item in spec:
+    for item in items:
         if isinstance(item, str):
             if item not in labels:
                 raise ValueError(f"unknown {what} name {item!r}; available: {list(labels)}")
@@ -85,13 +90,13 @@ def _resolve(spec, labels: Sequence[str], what: str) -> list[int]:
 
 
 def fdimodset(
-    sys,
-    controls=None,
-    disturbances=None,
-    faults=None,
-    faults_sen=None,
-    noise=None,
-    aux=None,
+    sys: ct.StateSpace | ct.TransferFunction,
+    controls: InputSpec | None = None,
+    disturbances: InputSpec | None = None,
+    faults: InputSpec | None = None,
+    faults_sen: InputSpec | None = None,
+    noise: InputSpec | None = None,
+    aux: InputSpec | None = None,
 ) -> FDIModel:
     """Build an :class:`FDIModel` from a plant and input/output groups.
 
@@ -152,7 +157,7 @@ def fdimodset(
     names += [inl[i] for i in iw] + [inl[i] for i in iaux]
     # make names unique (an input can be both control and fault)
     seen: dict[str, int] = {}
-    uniq = []
+    uniq: list[str] = []
     for nm in names:
         if nm in seen:
             seen[nm] += 1

@@ -9,9 +9,16 @@ by :mod:`tvcfdi.fdi.performance`; also importable from :mod:`tvcfdi.fdi` and
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, TypeAlias
 
 import control as ct
 import numpy as np
+
+if TYPE_CHECKING:
+    from .model import FDIModel
+
+#: A realisation ``(A, B, C, D)``.
+Realization: TypeAlias = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
 @dataclass
@@ -72,8 +79,8 @@ class FDIFilterIF:
     #: degree, see ``fdisspec``; the actual rows for ``minimal=False``) and
     #: ``ref_g = (A_uc, H, b_c, b_uc)``, ``g(lam) = b_c + H (lam I - A_uc)^{-1} b_uc``
     #: over the fault inputs; the reference internal form is ``Rref_ij = w_i g_j``.
-    ref_w: tuple | None = None
-    ref_g: tuple | None = None
+    ref_w: Realization | None = None
+    ref_g: Realization | None = None
 
     @property
     def fault_names(self) -> list[str]:
@@ -118,7 +125,9 @@ class SynthesisInfo:
     poles: np.ndarray
 
 
-def fdifeval(Q, sysf, *, minimal: bool = False, atol: float = 0.0):
+def fdifeval(Q: FDIFilter | ct.StateSpace | list[FDIFilter | ct.StateSpace]
+             | tuple[FDIFilter | ct.StateSpace, ...], sysf: FDIModel, *, minimal: bool = False,
+             atol: float = 0.0) -> FDIFilterIF | list[FDIFilterIF]:
     """Internal form of a filter on a synthesis model: ``R = Q [[G], [I_u, 0]]`` (``fdIFeval``).
 
     ``Q`` acts on ``[y; u]`` (an :class:`FDIFilter`, a ``control.StateSpace`` with
@@ -139,10 +148,15 @@ def fdifeval(Q, sysf, *, minimal: bool = False, atol: float = 0.0):
     >>> R.faults, np.round(R.sys.D, 12).tolist()
     ([1, 2], [[0.0, 1.0, -1.0]])
     """
+    if isinstance(Q, list | tuple):
+        return [_internal_form(q, sysf, minimal, atol) for q in Q]
+    return _internal_form(Q, sysf, minimal, atol)
+
+
+def _internal_form(Q: FDIFilter | ct.StateSpace, sysf: FDIModel, minimal: bool,
+                   atol: float) -> FDIFilterIF:
     from tvcfdi.lti.ss import minreal
 
-    if isinstance(Q, list | tuple):
-        return [fdifeval(q, sysf, minimal=minimal, atol=atol) for q in Q]
     qs = Q.sys if isinstance(Q, FDIFilter) else Q
     G = sysf.sys
     p, m, mu = G.noutputs, G.ninputs, len(sysf.controls)

@@ -22,7 +22,9 @@ The public functions keep these as explicit keyword arguments whose defaults are
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 
@@ -46,7 +48,7 @@ class FDIOptions:
     rtol: float | None = TolerancePolicy.rtol
     fd_tol: float = TolerancePolicy.fd_tol
     fd_gain_tol: float = 1e-2
-    fd_freq: object = None
+    fd_freq: float | Sequence[float] | np.ndarray | None = None
 
     def tolerance(self) -> TolerancePolicy:
         """The rank-decision rule of these options.
@@ -71,7 +73,7 @@ class FDIOptions:
             return []
         return [float(w) for w in np.atleast_1d(self.fd_freq)]
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, Any]:
         """The options as keyword arguments.
 
         Examples

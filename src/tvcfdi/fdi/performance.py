@@ -21,8 +21,11 @@ Used by :mod:`tvcfdi.fdi.synthesis` to verify its results; imports neither it no
 
 from __future__ import annotations
 
+from typing import TypeAlias, TypeVar
+
 import control as ct
 import numpy as np
+import numpy.typing as npt
 
 from tvcfdi.lti.ss import (
     boundary_poles,
@@ -40,8 +43,16 @@ from .objects import FDIFilterIF
 from .options import DEFAULTS
 from .pencils import series
 
+#: What the structure and condition functions accept: an internal form, or the fault channels
+#: as a plain (proper) system.
+FaultChannels: TypeAlias = "FDIFilterIF | ct.StateSpace | ct.TransferFunction"
+#: One frequency or several (rad/s; rad/sample in discrete time).
+Frequencies: TypeAlias = "float | npt.ArrayLike"
+Realization: TypeAlias = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+_F = TypeVar("_F")
 
-def _fault_ss(R) -> ct.StateSpace:
+
+def _fault_ss(R: FaultChannels) -> ct.StateSpace:
     if isinstance(R, FDIFilterIF):
         s = R.sys
         idx = list(R.faults)
@@ -56,7 +67,7 @@ def _fault_ss(R) -> ct.StateSpace:
     raise TypeError("R must be an FDIFilterIF or a control.StateSpace of the fault channels")
 
 
-def _entry(s: ct.StateSpace, i: int, j: int):
+def _entry(s: ct.StateSpace, i: int, j: int) -> Realization:
     A = np.asarray(s.A, dtype=float)
     n = A.shape[0]
     return (A, np.asarray(s.B, dtype=float)[:, j].reshape(n, 1),
@@ -64,7 +75,7 @@ def _entry(s: ct.StateSpace, i: int, j: int):
             np.asarray(s.D, dtype=float)[i, j].reshape(1, 1))
 
 
-def _column(s: ct.StateSpace, j: int):
+def _column(s: ct.StateSpace, j: int) -> Realization:
     A = np.asarray(s.A, dtype=float)
     return (A, np.asarray(s.B, dtype=float)[:, [j]], np.asarray(s.C, dtype=float),
             np.asarray(s.D, dtype=float)[:, [j]])
@@ -85,7 +96,7 @@ def _sizes(s: ct.StateSpace) -> np.ndarray:
     return G
 
 
-def _lam(w: float, dt) -> complex:
+def _lam(w: float, dt: float | bool | None) -> complex:
     w = float(w)
     if np.isinf(w):
         if not (dt is None or dt == 0 or dt is False):
@@ -95,7 +106,8 @@ def _lam(w: float, dt) -> complex:
 
 
 @single_blas_thread
-def fditspec(R, fd_tol: float = DEFAULTS.fd_tol, *, block: bool = False) -> np.ndarray:
+def fditspec(R: FaultChannels, fd_tol: float = DEFAULTS.fd_tol, *, block: bool = False
+             ) -> np.ndarray:
     """Weak structure matrix of an internal form (``True`` where ``R_ij != 0``).
 
     For an internal form produced by the synthesis (it carries reference
@@ -136,7 +148,7 @@ def fditspec(R, fd_tol: float = DEFAULTS.fd_tol, *, block: bool = False) -> np.n
     [[1, 1]]
     """
     s = _fault_ss(R)
-    if isinstance(R, FDIFilterIF) and R.ref_gain is not None:
+    if isinstance(R, FDIFilterIF) and R.ref_gain is not None and R.ref_points is not None:
         ratio = np.zeros((s.noutputs, s.ninputs))
         for k, lam in enumerate(R.ref_points):
             val = np.abs(eval_ss(s.A, s.B, s.C, s.D, lam))
@@ -154,13 +166,13 @@ def fditspec(R, fd_tol: float = DEFAULTS.fd_tol, *, block: bool = False) -> np.n
             ref = G.max(axis=1) if G.size else np.zeros(s.noutputs)
         ref = np.where(ref > 1e3 * EPS, ref, 1.0)
         W = G > fd_tol * ref[:, None]
-    return W.any(axis=0, keepdims=True) if block else W
+    return np.asarray(W.any(axis=0, keepdims=True) if block else W)
 
 
 @single_blas_thread
-def fdisspec(R, fd_freq=0.0, fd_tol: float = DEFAULTS.fd_tol,
+def fdisspec(R: FaultChannels, fd_freq: Frequencies = 0.0, fd_tol: float = DEFAULTS.fd_tol,
              fd_gain_tol: float = DEFAULTS.fd_gain_tol, *, block: bool = False,
-             freq=None) -> np.ndarray:
+             freq: Frequencies | None = None) -> np.ndarray:
     """Strong structure matrix at one frequency (or the AND over several).
 
     ``S[i, j]`` is ``True`` when ``R_ij`` is structurally nonzero
@@ -217,7 +229,8 @@ def fdisspec(R, fd_freq=0.0, fd_tol: float = DEFAULTS.fd_tol,
     return out
 
 
-def strong_gains(R: FDIFilterIF, lam, *, block: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def strong_gains(R: FDIFilterIF, lam: complex, *, block: bool = False
+                 ) -> tuple[np.ndarray, np.ndarray]:
     """``(|Rref_ij(lam)|, peak(Rref_ij))`` of the reference internal form of ``R``.
 
     With ``block=True`` the columns: ``(||Rref_:j(lam)||, peak(Rref_:j))``, one row.
@@ -238,10 +251,14 @@ def strong_gains(R: FDIFilterIF, lam, *, block: bool = False) -> tuple[np.ndarra
     >>> [x.round(6).tolist() for x in strong_gains(R, 1.0j)]
     [[[0.707107]], [[1.0]]]
     """
+    if R.ref_w is None or R.ref_g is None:
+        raise ValueError("strong_gains needs an internal form from the synthesis (it carries "
+                         "the reference rows ref_w and ref_g)")
     Aw, Bw, Cw, Dw = R.ref_w
     A_uc, H, bc, buc = R.ref_g
     mf = bc.shape[1]
-    rows = [slice(None)] if block else list(range(Cw.shape[0]))
+    rows: list[slice | list[int]] = ([slice(None)] if block
+                                     else [[i] for i in range(Cw.shape[0])])
     val, peak = np.zeros((len(rows), mf)), np.zeros((len(rows), mf))
     for i, r in enumerate(rows):
         for j in range(mf):
@@ -251,7 +268,7 @@ def strong_gains(R: FDIFilterIF, lam, *, block: bool = False) -> tuple[np.ndarra
     return val, peak
 
 
-def _renamed_freq(function: str, fd_freq, freq):
+def _renamed_freq(function: str, fd_freq: _F, freq: _F | None) -> _F:
     if freq is None:
         return fd_freq
     import warnings
@@ -263,7 +280,9 @@ def _renamed_freq(function: str, fd_freq, freq):
 
 
 @single_blas_thread
-def fdiscond(R, SFDI=None, fd_freq=None, *, freq=None):
+def fdiscond(R: FaultChannels, SFDI: npt.ArrayLike | None = None,
+             fd_freq: Frequencies | None = None, *, freq: Frequencies | None = None
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Fault sensitivity condition numbers of each residual.
 
     For row ``i`` and the faults ``j`` with ``SFDI[i, j] = 1`` (default: the
@@ -296,14 +315,14 @@ def fdiscond(R, SFDI=None, fd_freq=None, *, freq=None):
     S = fditspec(R) if SFDI is None else np.atleast_2d(np.asarray(SFDI)).astype(bool)
     p = s.noutputs
     scond, beta, gamma = np.zeros(p), np.zeros(p), np.zeros(p)
-    lams = None if freq is None else [_lam(w, s.dt) for w in np.atleast_1d(freq)]
+    lams = None if freq is None else [_lam(w, s.dt) for w in np.atleast_1d(np.asarray(freq))]
     for i in range(p):
         g = []
         for j in np.nonzero(S[i])[0]:
-            A, b, c, d = _entry(s, i, j)
+            A, b, c, d = _entry(s, i, int(j))
             if lams is None:
                 Am, Bm, Cm, Dm = minimal_part(A, b, c, d)
-                if Am.shape[0] and boundary_poles(Am, s.dt, ref=np.linalg.norm(A, 2)).size:
+                if Am.shape[0] and boundary_poles(Am, s.dt, ref=float(np.linalg.norm(A, 2))).size:
                     raise ValueError(
                         f"fdiscond: R[{i}, {j}] has a pole on the stability boundary, so its "
                         "H-infinity norm is infinite; the condition number needs a stable "
@@ -313,7 +332,7 @@ def fdiscond(R, SFDI=None, fd_freq=None, *, freq=None):
             else:
                 vals, _, poles = channel_gains(A, b, c, d, lams, s.dt)
                 if poles.any():
-                    w = np.atleast_1d(freq)[int(np.argmax(poles))]
+                    w = np.atleast_1d(np.asarray(freq))[int(np.argmax(poles))]
                     raise ValueError(
                         f"fdiscond: R[{i}, {j}] has a pole at frequency {float(w):g}, so its "
                         "gain there is infinite; the condition number needs a stable internal "
