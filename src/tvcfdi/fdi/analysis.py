@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from tvcfdi.lti.nullspace import pole_nullspace
 from tvcfdi.lti.ss import freq_point
 from tvcfdi.lti.threads import single_blas_thread
 
@@ -52,7 +51,7 @@ def _detectable_faults(pr, P, eta, tol, fd_freq, fd_tol, fd_gain_tol, poles=None
     pl = pole_list(eta, poles, sdeg, pr.dt)
     lams = [freq_point(w, pr.dt) for w in ([] if fd_freq is None else np.atleast_1d(fd_freq))]
     faults = list(range(len(pr.ifa))) if joint is None else list(joint)
-    sol = pole_nullspace(P.M0, P.N0, pl, tol, scale=P.scale)
+    sol = P.solutions(pl)
     # with frequencies only the strong flags are needed (strong implies weak, detect_flags)
     weak, strong = detect_flags(P, pl, faults, lams, tol, base_dim=sol.dim,
                                 weak_test=not lams, space=sol)

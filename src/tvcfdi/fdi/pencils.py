@@ -14,10 +14,17 @@ the stable API of :mod:`tvcfdi.fdi`: their signatures may change without notice.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from tvcfdi.lti.nullspace import (
+    PoleNullspace,
+    StateNullspace,
+    nullspace_dimension,
+    poly_nullspace,
+    state_nullspace,
+)
 from tvcfdi.lti.pencil import glnull
 from tvcfdi.lti.ss import balance, controllable_basis, minimal_part, pole_at
 from tvcfdi.lti.tolerance import TolerancePolicy
@@ -29,6 +36,11 @@ from .model import FDIModel
 #: pole of the part of the plant excited only by faults/noise, and ``g(lam)`` is evaluated next
 #: to it (only its direction matters, see :func:`_g_eval`)
 POLE_COND_LIMIT = 1e12
+#: solution spaces of degree up to this are computed by the polynomial route (block-Toeplitz
+#: SVD in monomials of ``s / wc``, validated on the TVC and CS1 models); higher degrees, where
+#: its cost grows like ``(eta n)^3`` and its accuracy like ``eps (|s|/wc)^eta``, by the
+#: state-space route (staircase basis row or reduced Sylvester equations), see docs/fdi.md
+POLY_MAX_DEGREE = 6
 
 
 def is_discrete(dt) -> bool:
@@ -208,6 +220,61 @@ class DecouplingPencil:
     pts: np.ndarray  # fixed complex test points (plant scale)
     tol: TolerancePolicy | None = None
     scale: float = 1.0  # plant frequency scale (pole-free nullspace coordinates)
+    #: memo of :meth:`degrees` and :meth:`space` (the pencil is immutable once built)
+    memo: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def degrees(self) -> list[int]:
+        """Left minimal indices of the pencil (:func:`tvcfdi.lti.pencil.glnull`, memoised)."""
+        return self._basis().degrees
+
+    def space(self, eta: int):
+        """The degree-``eta`` solution space, pole-free, memoised: up to
+        :data:`POLY_MAX_DEGREE` the polynomial route (:func:`tvcfdi.lti.nullspace.poly_nullspace`),
+        above it the state-space route (:meth:`_space`, dimension from :meth:`degrees`)."""
+        key = ("space", int(eta))
+        if key not in self.memo:
+            if eta <= POLY_MAX_DEGREE:
+                self.memo[key] = poly_nullspace(self.M0, self.N0, int(eta), self.tol,
+                                                scale=self.scale)
+            else:
+                self.memo[key] = self._space(int(eta))
+        return self.memo[key]
+
+    def _basis(self):
+        if "basis" not in self.memo:
+            n, M0 = self.nc, self.M0
+            self.memo["basis"] = glnull(M0[:n, :n], M0[:n, n:], M0[n:, :n], M0[n:, n:],
+                                        tol=self.tol)
+            self.memo["degs"] = self.memo["basis"].degrees
+        return self.memo["basis"]
+
+    def _space(self, eta: int) -> StateNullspace:
+        """The space on the coordinates of a staircase basis row of degree ``eta`` when there
+        is one (orthogonal coordinates, Varga's basis; accurate for high degrees), else on the
+        chain of reference poles (:func:`tvcfdi.lti.nullspace.basis_poles`)."""
+        kw = dict(scale=self.scale, degrees=self.degrees(), discrete=is_discrete(self.pr.dt))
+        ln = self._basis()
+        rows = [i for i, d in enumerate(ln.degrees) if d == eta]
+        if eta > 0 and rows:
+            A, B, C, D = ln.standard()
+            Am, Bm, Cm, Dm = minimal_part(A, B, C[[rows[0]]], D[[rows[0]]], self.tol)
+            if Am.shape[0] == eta and nullspace_dimension(ln.degrees, eta) == 1:
+                # the only solution: the staircase row itself (Varga's basis, orthogonal)
+                return StateNullspace.single_row(
+                    Am, Bm, Cm, Dm, scale=self.scale,
+                    pencil=(self.M0, self.N0, list(ln.degrees), is_discrete(self.pr.dt)))
+            ev = np.linalg.eigvals(Am) if Am.size else np.zeros(0)
+            evp = np.linalg.eigvals(self.M0[:self.nc, :self.nc]) if self.nc else np.zeros(0)
+            sep = float(np.abs(ev[:, None] - evp[None, :]).min()) if ev.size and evp.size \
+                else np.inf
+            big = max(float(np.abs(evp).max()) if evp.size else 1.0, self.scale)
+            if Am.shape[0] == eta and sep > 1e-8 * big:
+                return state_nullspace(self.M0, self.N0, eta, self.tol, pair=(Am, Cm), **kw)
+        return state_nullspace(self.M0, self.N0, eta, self.tol, **kw)
+
+    def solutions(self, pl) -> PoleNullspace:
+        """The solutions of degree ``len(pl)`` realised with the poles ``pl``."""
+        return self.space(len(pl)).realize(list(pl))
 
     def cols(self, Bx, Dx):
         """``(b_c, b_uc)`` of plant input columns ``[Bx; Dx]``."""
@@ -439,6 +506,8 @@ def basis_degrees(P: DecouplingPencil, tol) -> list[int]:
     >>> basis_degrees(P, TolerancePolicy())  # two static residuals
     [0, 0]
     """
+    if tol is P.tol or tol == P.tol:
+        return list(P.degrees())
     n = P.nc
     M0 = P.M0
     return glnull(M0[:n, :n], M0[:n, n:], M0[n:, :n], M0[n:, n:], tol=tol).degrees

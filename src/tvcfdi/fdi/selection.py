@@ -19,10 +19,10 @@ import scipy.linalg as sla
 
 from tvcfdi.lti.nullspace import (
     PolyNullspace,
+    StateNullspace,
     constraint_is_active,
-    pole_nullspace,
+    nullspace_dimension,
     poly_constraint,
-    poly_nullspace,
 )
 from tvcfdi.lti.ss import eval_ss, peak_gain
 from tvcfdi.lti.tolerance import TolerancePolicy
@@ -85,9 +85,27 @@ def _w_eval(L, c, betas, deltas, lam) -> np.ndarray:
         complex)
 
 
+def pole_free(sol):
+    """The pole-free space a realised solution set comes from (``None`` if it has none).
+
+    Examples
+    --------
+    >>> pole_free(object()) is None
+    True
+    """
+    src = getattr(sol, "source", None)
+    if src is not None:
+        return src
+    if isinstance(sol, StateNullspace | PolyNullspace):
+        return sol
+    if getattr(sol, "coefs", None) is not None:
+        return PolyNullspace(sol.coefs, sol.scale)
+    return None
+
+
 def _n_eval(sol, lam) -> np.ndarray:
     """Pole-free numerators ``n_i(lam)`` of the solutions (``w_i = n_i / d``), q x r."""
-    if getattr(sol, "coefs", None) is not None:
+    if getattr(sol, "source", None) is not None or getattr(sol, "coefs", None) is not None:
         return sol.numerators(lam)
     return _w_eval(sol.L, sol.c, sol.betas, sol.deltas, lam)
 
@@ -109,10 +127,9 @@ def solution_values(sol, P: DecouplingPencil, lams):
     >>> from tvcfdi.lti.tolerance import TolerancePolicy
     >>> G = ct.ss(-1.0, [[1.0, 1.0]], np.ones((3, 1)), 0.0)  # inputs u, d; 3 equal sensors
     >>> from tvcfdi.fdi.pencils import decoupling_pencil, prepare
-    >>> from tvcfdi.lti.nullspace import pole_nullspace
     >>> pr = prepare(fdimodset(G, controls=[0], disturbances=[1], faults_sen=[0, 1, 2]))
     >>> P = decoupling_pencil(pr, pr.idd, True, TolerancePolicy())
-    >>> sol = pole_nullspace(P.M0, P.N0, [], TolerancePolicy(), scale=P.scale)  # degree 0
+    >>> sol = P.solutions([])  # degree 0
     >>> V, Sv, ref = solution_values(sol, P, [0j])
     >>> V.shape, Sv.shape  # 2 solutions, 3 faults, 5 test points / 1 detection point
     ((2, 3, 5), (2, 3, 1))
@@ -120,11 +137,8 @@ def solution_values(sol, P: DecouplingPencil, lams):
     V = np.zeros((sol.dim, P.Fc.shape[1], len(P.pts)), dtype=complex)
     for k, lam in enumerate(P.pts):
         V[:, :, k] = _n_eval(sol, lam) @ P.g_at(lam)
-    if getattr(sol, "coefs", None) is not None:
-        eta = sol.coefs.shape[1] - 1
-        ref = PolyNullspace(sol.coefs, sol.scale).realize(_ref_poles(eta, P))
-    else:
-        ref = sol
+    src = pole_free(sol)
+    ref = src.realize(_ref_poles(sol.L.shape[0], P)) if src is not None else sol
     Sv = np.zeros((sol.dim, P.Fc.shape[1], len(lams)), dtype=complex)
     for m, lam in enumerate(lams):
         Sv[:, :, m] = _w_eval(ref.L, ref.c, ref.betas, ref.deltas, lam) @ P.g_at(lam)
@@ -167,10 +181,9 @@ def best_gain(h, Sv, peak_fn, j) -> float:
     >>> from tvcfdi.lti.tolerance import TolerancePolicy
     >>> G = ct.ss(-1.0, [[1.0, 1.0]], np.ones((3, 1)), 0.0)  # inputs u, d; 3 equal sensors
     >>> from tvcfdi.fdi.pencils import decoupling_pencil, prepare
-    >>> from tvcfdi.lti.nullspace import pole_nullspace
     >>> pr = prepare(fdimodset(G, controls=[0], disturbances=[1], faults_sen=[0, 1, 2]))
     >>> P = decoupling_pencil(pr, pr.idd, True, TolerancePolicy())
-    >>> sol = pole_nullspace(P.M0, P.N0, [], TolerancePolicy(), scale=P.scale)  # degree 0
+    >>> sol = P.solutions([])  # degree 0
     >>> V, Sv, ref = solution_values(sol, P, [0j])
     >>> h = select_combination(sol, P, [0, 1], [0j], 1, 1e-2)
     >>> round(best_gain(h, Sv, peak_fn(ref, h, P), 0), 6)  # a static residual: ratio 1
@@ -198,10 +211,9 @@ def peak_fn(ref, h, P: DecouplingPencil):
     >>> from tvcfdi.lti.tolerance import TolerancePolicy
     >>> G = ct.ss(-1.0, [[1.0, 1.0]], np.ones((3, 1)), 0.0)  # inputs u, d; 3 equal sensors
     >>> from tvcfdi.fdi.pencils import decoupling_pencil, prepare
-    >>> from tvcfdi.lti.nullspace import pole_nullspace
     >>> pr = prepare(fdimodset(G, controls=[0], disturbances=[1], faults_sen=[0, 1, 2]))
     >>> P = decoupling_pencil(pr, pr.idd, True, TolerancePolicy())
-    >>> sol = pole_nullspace(P.M0, P.N0, [], TolerancePolicy(), scale=P.scale)  # degree 0
+    >>> sol = P.solutions([])  # degree 0
     >>> V, Sv, ref = solution_values(sol, P, [0j])
     >>> h = np.array([[1.0, 0.0]])
     >>> peak_fn(ref, h, P)(0, 0) > 0
@@ -330,10 +342,9 @@ def fault_blocks(V, Sv, det_f):
     >>> from tvcfdi.lti.tolerance import TolerancePolicy
     >>> G = ct.ss(-1.0, [[1.0, 1.0]], np.ones((3, 1)), 0.0)  # inputs u, d; 3 equal sensors
     >>> from tvcfdi.fdi.pencils import decoupling_pencil, prepare
-    >>> from tvcfdi.lti.nullspace import pole_nullspace
     >>> pr = prepare(fdimodset(G, controls=[0], disturbances=[1], faults_sen=[0, 1, 2]))
     >>> P = decoupling_pencil(pr, pr.idd, True, TolerancePolicy())
-    >>> sol = pole_nullspace(P.M0, P.N0, [], TolerancePolicy(), scale=P.scale)  # degree 0
+    >>> sol = P.solutions([])  # degree 0
     >>> V, Sv, _ = solution_values(sol, P, [0j])
     >>> [b.shape for b in fault_blocks(V, Sv, [0, 2])]
     [(2, 6), (2, 6)]
@@ -356,10 +367,9 @@ def best_strong_ratio(sol, P: DecouplingPencil, j, lam) -> float:
     >>> from tvcfdi.lti.tolerance import TolerancePolicy
     >>> G = ct.ss(-1.0, [[1.0, 1.0]], np.ones((3, 1)), 0.0)  # inputs u, d; 3 equal sensors
     >>> from tvcfdi.fdi.pencils import decoupling_pencil, prepare
-    >>> from tvcfdi.lti.nullspace import pole_nullspace
     >>> pr = prepare(fdimodset(G, controls=[0], disturbances=[1], faults_sen=[0, 1, 2]))
     >>> P = decoupling_pencil(pr, pr.idd, True, TolerancePolicy())
-    >>> sol = pole_nullspace(P.M0, P.N0, [], TolerancePolicy(), scale=P.scale)  # degree 0
+    >>> sol = P.solutions([])  # degree 0
     >>> round(best_strong_ratio(sol, P, 0, 0j), 6)
     1.0
     """
@@ -383,10 +393,9 @@ def select_combination(sol, P: DecouplingPencil, det_f, lams, rdim, fd_gain_tol,
     >>> from tvcfdi.lti.tolerance import TolerancePolicy
     >>> G = ct.ss(-1.0, [[1.0, 1.0]], np.ones((3, 1)), 0.0)  # inputs u, d; 3 equal sensors
     >>> from tvcfdi.fdi.pencils import decoupling_pencil, prepare
-    >>> from tvcfdi.lti.nullspace import pole_nullspace
     >>> pr = prepare(fdimodset(G, controls=[0], disturbances=[1], faults_sen=[0, 1, 2]))
     >>> P = decoupling_pencil(pr, pr.idd, True, TolerancePolicy())
-    >>> sol = pole_nullspace(P.M0, P.N0, [], TolerancePolicy(), scale=P.scale)  # degree 0
+    >>> sol = P.solutions([])  # degree 0
     >>> select_combination(sol, P, [0, 1], [0j], 1, 1e-2).shape  # one row on 2 solutions
     (1, 2)
     """
@@ -418,10 +427,9 @@ def select_full_basis(Aq, Bq, Cq, Dq, P: DecouplingPencil, det_f, lams, rdim, fd
     >>> from tvcfdi.lti.tolerance import TolerancePolicy
     >>> G = ct.ss(-1.0, [[1.0, 1.0]], np.ones((3, 1)), 0.0)  # inputs u, d; 3 equal sensors
     >>> from tvcfdi.fdi.pencils import decoupling_pencil, prepare
-    >>> from tvcfdi.lti.nullspace import pole_nullspace
     >>> pr = prepare(fdimodset(G, controls=[0], disturbances=[1], faults_sen=[0, 1, 2]))
     >>> P = decoupling_pencil(pr, pr.idd, True, TolerancePolicy())
-    >>> sol = pole_nullspace(P.M0, P.N0, [], TolerancePolicy(), scale=P.scale)  # degree 0
+    >>> sol = P.solutions([])  # degree 0
     >>> Dq = sol.deltas  # the static basis rows, no states
     >>> h = select_full_basis(np.zeros((0, 0)), np.zeros((0, Dq.shape[1])), np.zeros((2, 0)), Dq,
     ...                       P, [0, 1], [0j], 1, 1e-2)
@@ -464,10 +472,9 @@ def sequential_rows(P: DecouplingPencil, degs, rdim, poles, sdeg, smarg, det_f, 
     >>> from tvcfdi.lti.tolerance import TolerancePolicy
     >>> G = ct.ss(-1.0, [[1.0, 1.0]], np.ones((3, 1)), 0.0)  # inputs u, d; 3 equal sensors
     >>> from tvcfdi.fdi.pencils import decoupling_pencil, prepare
-    >>> from tvcfdi.lti.nullspace import pole_nullspace
     >>> pr = prepare(fdimodset(G, controls=[0], disturbances=[1], faults_sen=[0, 1, 2]))
     >>> P = decoupling_pencil(pr, pr.idd, True, TolerancePolicy())
-    >>> sol = pole_nullspace(P.M0, P.N0, [], TolerancePolicy(), scale=P.scale)  # degree 0
+    >>> sol = P.solutions([])  # degree 0
     >>> A, B, C, D, h, ref = sequential_rows(P, [0, 0], 2, None, None, None, [0, 1, 2], [],
     ...                                      TolerancePolicy(), 1e-2)
     >>> A.shape, D.shape  # two static rows
@@ -479,7 +486,7 @@ def sequential_rows(P: DecouplingPencil, degs, rdim, poles, sdeg, smarg, det_f, 
     for e in sorted(set(sd)):
         pl = pole_list(e, poles, sdeg, dt)
         check_poles(pl, smarg, dt)
-        sol = pole_nullspace(P.M0, P.N0, pl, tol, scale=P.scale)
+        sol = P.solutions(pl)
         sols[e] = sol
         flags[e] = detect_flags(P, pl, det_f, lams, tol, base_dim=sol.dim, space=sol)
         Vs[e] = solution_values(sol, P, lams)
@@ -575,7 +582,7 @@ def _stack_rows(rows, rdim, r_):
 
 
 def detect_flags(P: DecouplingPencil, pl, faults, lams, tol: TolerancePolicy, base_dim=None,
-                 weak_test=True, space: PolyNullspace | None = None):
+                 weak_test=True, space=None):
     """Rank-based detectability of each fault by the degree-``len(pl)`` solution space.
 
     ``weak[a]``: decoupling fault ``faults[a]`` as well lowers the solution-space
@@ -601,34 +608,43 @@ def detect_flags(P: DecouplingPencil, pl, faults, lams, tol: TolerancePolicy, ba
     >>> from tvcfdi.lti.tolerance import TolerancePolicy
     >>> G = ct.ss(-1.0, [[1.0, 1.0]], np.ones((3, 1)), 0.0)  # inputs u, d; 3 equal sensors
     >>> from tvcfdi.fdi.pencils import decoupling_pencil, prepare
-    >>> from tvcfdi.lti.nullspace import pole_nullspace
     >>> pr = prepare(fdimodset(G, controls=[0], disturbances=[1], faults_sen=[0, 1, 2]))
     >>> P = decoupling_pencil(pr, pr.idd, True, TolerancePolicy())
-    >>> sol = pole_nullspace(P.M0, P.N0, [], TolerancePolicy(), scale=P.scale)  # degree 0
+    >>> sol = P.solutions([])  # degree 0
     >>> weak, strong = detect_flags(P, [], [0, 1, 2], [0j], TolerancePolicy(), base_dim=sol.dim)
     >>> weak.tolist(), strong.tolist()
     ([True, True, True], [[True], [True], [True]])
     """
     eta = len(pl)
+    space = pole_free(space) if space is not None else None
     if space is None and (base_dim is None or lams):
-        space = poly_nullspace(P.M0, P.N0, eta, tol, scale=P.scale)
+        space = P.space(eta)
     base = space.dim if base_dim is None else base_dim
     weak = np.zeros(len(faults), dtype=bool)
     strong = np.zeros((len(faults), len(lams)), dtype=bool)
     if base == 0:
         return weak, strong
+    # rank rule of the strong test: reference ||[M0, scale N0]||, the size of the problem
+    # as it was posed on the polynomial coefficients (eta + 2 pencils high)
+    ref = np.linalg.norm(np.hstack([P.M0, P.N0 * P.scale]), 2) if P.M0.size else 0.0
+    r, k = P.M0.shape
     for a, j in enumerate(faults):
         if weak_test:
-            Pj = P.with_fault(j)
-            weak[a] = poly_nullspace(Pj.M0, Pj.N0, eta, tol, scale=P.scale).dim < base
+            # the dimension of a degree-eta space follows from the left minimal indices
+            weak[a] = nullspace_dimension(P.with_fault(j).degrees(), eta) < base
         else:
             weak[a] = True
         if not weak[a]:
             continue
-        for k, lam in enumerate(lams):
+        for kk, lam in enumerate(lams):
             if P.fault_pole_at(j, lam):
                 continue  # infinite gain at lam: not strong detection (see fault_pole_at)
             b = P.g_at(lam)[:, j]
-            ex = poly_constraint(b, lam, eta, P.scale)
-            strong[a, k] = constraint_is_active(space, P.M0, P.N0, ex, tol)
+            if isinstance(space, StateNullspace):
+                nex = 1 if np.isrealobj(b) and complex(lam).imag == 0 else 2
+                size = max((eta + 2) * k + nex, (eta + 1) * r)
+                strong[a, kk] = space.constraint_is_active(b, lam, tol, ref, size)
+            else:
+                ex = poly_constraint(b, lam, eta, P.scale)
+                strong[a, kk] = constraint_is_active(space, P.M0, P.N0, ex, tol)
     return weak, strong

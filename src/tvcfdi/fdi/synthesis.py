@@ -34,7 +34,12 @@ import warnings
 import control as ct
 import numpy as np
 
-from tvcfdi.lti.nullspace import observable_pair, pole_nullspace, refine_toward_null
+from tvcfdi.lti.nullspace import (
+    annihilator_equations,
+    observable_pair,
+    refine_toward_null,
+    system_pencil_states,
+)
 from tvcfdi.lti.pencil import glnull, pencil_rank
 from tvcfdi.lti.ss import eval_ss, freq_point, glcf, minimal_part, minreal
 from tvcfdi.lti.threads import single_blas_thread
@@ -89,6 +94,9 @@ DECOUPLING_TOL = 1e-7
 #: the least-squares polish of the filter rows (:func:`_polish`) is applied only when its
 #: correction is at most this fraction of the rows (a larger one would not be a polish)
 POLISH_MAX_CORRECTION = 1e-6
+#: up to this many unknowns ``(n_f + q) r`` the polish solves the dense Kronecker form of the
+#: conditions (as validated on the TVC models); above it the reduced Sylvester form, ``O(n^3)``
+DENSE_POLISH_MAX = 400
 
 
 def _freqs(fd_freq) -> list[float]:
@@ -149,7 +157,7 @@ def _design(
         for eta in cand:
             pl = pole_list(eta, poles, sdeg, pr.dt)
             check_poles(pl, smarg, pr.dt)
-            sol = pole_nullspace(M0, N0, pl, tol, scale=P.scale)
+            sol = P.solutions(pl)
             weak, strong = detect_flags(P, pl, det_f, lams, tol, base_dim=sol.dim, space=sol)
             if not (weak.all() and strong.all()):
                 continue
@@ -229,9 +237,17 @@ def _design(
     sr = pr.col_scale[cols_in]
     BR, DR = BR * sr, DR * sr
     eta_q = AQ.shape[0] // max(CQ.shape[0], 1) if minimal or simple else AQ.shape[0]
-    stab = _stabilize_rows(AR, np.hstack([np.vstack([BQ, np.zeros((nuc, BQ.shape[1]))]), BR]),
-                           CR, np.hstack([DQ, DR]), BQ.shape[1], tol, pr.dt,
-                           _stabilizing_pole(eta_q, poles, sdeg, pr.dt))
+    # the poles of R are the filter's (stable by construction) and the modes of A_uc it
+    # sees: only an unstable mode of A_uc needs the factor (the eigenvalues of the joint
+    # realisation are not a safe test: a multiple filter pole, e.g. all at sdeg, is computed
+    # with an error of order eps^(1/multiplicity) and can show on the wrong side)
+    stab = None
+    if nuc and _outside(P.A_uc, pr.dt, _margin(P.A_uc, float(np.linalg.norm(AR, 2)),
+                                                 tol)).size:
+        stab = _stabilize_rows(
+            AR, np.hstack([np.vstack([BQ, np.zeros((nuc, BQ.shape[1]))]), BR]), CR,
+            np.hstack([DQ, DR]), BQ.shape[1], tol, pr.dt,
+            _stabilizing_pole(eta_q, poles, sdeg, pr.dt))
     if stab is not None:
         # Varga's stable internal form: [Q R] <- M [Q R] (M stable, its zeros at the poles
         # of R on or right of the boundary); Q gets those states, R none of its unstable ones
@@ -360,6 +376,55 @@ def _polish(A, B, C, D, M0, N0, steps: int = 2):
 
     For fixed ``(A, C)`` the conditions ``w(s)(M0 - s N0) = 0`` are linear in
     ``(B, D)`` (sufficient, and necessary when ``(A, C)`` is observable):
+    ``B M0 - A B N0 = 0``, ``D M0 - C B N0 = 0``, ``D N0 = 0``. They are solved in the reduced
+    form of :func:`tvcfdi.lti.nullspace.annihilator_equations`: the state part ``B_x`` is the
+    solution of a Sylvester equation in the output part ``B_o`` (so those equations hold to
+    rounding), and the smallest correction of ``(B_o, D_o)`` satisfying the small system
+    ``K z = 0`` is applied (unknowns in units of their block norms, residual in extended
+    precision, :func:`tvcfdi.lti.nullspace.refine_toward_null`). ``O(n^3)`` in the plant order
+    (the dense Kronecker form solved before was ``O((n_f r)^3)``). A correction larger than
+    ``POLISH_MAX_CORRECTION`` relative (per block) would not be a polish (e.g. ``(A, C)`` not
+    observable, or a filter pole on a plant mode, where the Sylvester equation is singular):
+    then the rows are returned unchanged.
+    """
+    if (A.shape[0] + D.shape[0]) * B.shape[1] <= DENSE_POLISH_MAX:
+        return _polish_dense(A, B, C, D, M0, N0, steps)
+    nc = system_pencil_states(M0, N0)
+    if nc is None or not (np.any(B) or np.any(D)):
+        return B, D
+    try:
+        eq = annihilator_equations(A, C, M0, nc)
+    except (np.linalg.LinAlgError, ValueError):
+        return B, D
+    T = eq.K
+    if T.size == 0 or not np.all(np.isfinite(T)):
+        return B, D
+    Bo, Do = B[:, nc:], D[:, nc:]
+    x0 = np.concatenate([Bo.ravel(), Do.ravel()])
+    # unknowns in units of their block norms (B and D differ by (|p|/wc)^eta for fast
+    # poles; an unweighted correction would move the small block relatively far)
+    nb, nd = np.linalg.norm(Bo), np.linalg.norm(Do)
+    w = np.concatenate([np.full(Bo.size, nb if nb > 0 else 1.0),
+                        np.full(Do.size, nd if nd > 0 else 1.0)])
+    T = T * w
+    u, sv, vt = np.linalg.svd(T, full_matrices=False)
+    if sv.size == 0 or sv[0] == 0:
+        return B, D
+    keep = sv > sv[0] * max(T.shape) * np.finfo(float).eps
+    u, sv, vt = u[:, keep], sv[keep], vt[keep]
+    x = refine_toward_null(T, x0 / w, u, sv, vt, steps) * w
+    Bn, Dn = eq.rows(x)
+    for new, old in ((Bn, B), (Dn, D)):
+        if np.linalg.norm(new - old) > POLISH_MAX_CORRECTION * max(np.linalg.norm(old), 1e-300):
+            return B, D
+    return Bn, Dn
+
+
+def _polish_dense(A, B, C, D, M0, N0, steps: int = 2):
+    """Least-squares projection of the rows ``w = C (sI - A)^{-1} B + D`` onto ``w S = 0``.
+
+    For fixed ``(A, C)`` the conditions ``w(s)(M0 - s N0) = 0`` are linear in
+    ``(B, D)`` (sufficient, and necessary when ``(A, C)`` is observable):
     ``B M0 - A B N0 = 0``, ``D M0 - C B N0 = 0``, ``D N0 = 0``. The smallest correction
     of ``(B, D)`` satisfying them is applied (residual in extended precision, as in
     :func:`tvcfdi.lti.nullspace._refine_null`). A correction larger than ``1e-6``
@@ -449,7 +514,7 @@ def _explain_infeasible(P: DecouplingPencil, det_f, freqs, lams, fnames, tol, de
                     "plant; pass atol/rtol explicitly)", faults=[fnames[j]], frequency=w,
                 )
     # rank tests pass: the gain criterion fails for some fault/frequency
-    sol = pole_nullspace(P.M0, P.N0, pl, tol, scale=P.scale)
+    sol = P.solutions(pl)
     for j in det_f:
         for w, lam in zip(freqs, lams, strict=True):
             if select_combination(sol, P, [j], [lam], 1, fd_gain_tol, first=True) is None:
@@ -525,8 +590,8 @@ def _reference_gains(model: FDIModel, pr: PreparedModel, Qm):
     out = np.zeros((pts.size, Qm[2].shape[0], len(model.faults)))
     for k, lam in enumerate(pts):
         Gf = eval_ss(A, B[:, model.faults], C, D[:, model.faults], lam) / pr.row_scale[:, None]
-        Qs = eval_ss(*Qm, lam) * sq
-        out[k] = np.linalg.norm(Qs, axis=1)[:, None] * np.linalg.norm(Gf, axis=0)[None, :]
+        qn = np.linalg.norm(eval_ss(*Qm, lam) * sq, axis=1)
+        out[k] = qn[:, None] * np.linalg.norm(Gf, axis=0)[None, :]
     return pts, out
 
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg as sla
 
 from .tolerance import TolerancePolicy
 
@@ -104,6 +105,9 @@ class PoleNullspace:
     #: ``poles/scale``; ``None`` for solutions computed with ``extra`` constraints.
     coefs: np.ndarray | None = None
     scale: float = 1.0
+    #: the pole-free space these rows realise (:class:`StateNullspace` or
+    #: :class:`PolyNullspace`); its numerators are this solution's
+    source: object | None = None
 
     @property
     def dim(self) -> int:
@@ -112,6 +116,8 @@ class PoleNullspace:
 
     def numerators(self, lam) -> np.ndarray:
         """``n_i(lam)`` for every solution (q x r); pole-independent."""
+        if self.source is not None:
+            return self.source.numerators(lam)
         if self.coefs is None:
             raise ValueError("no polynomial numerators stored")
         z = complex(lam) / self.scale
@@ -368,3 +374,491 @@ def pole_nullspace(M0, N0, poles, tol: TolerancePolicy | None = None,
     tol = tol or TolerancePolicy()
     pl = list(poles) if len(poles) else []
     return poly_nullspace(M0, N0, len(pl), tol, scale=scale).realize(pl)
+
+
+# ---------------------------------------------------------------------------------------------
+# State-space route (issue 10): the degree-eta solution space from a reduced linear system
+# ---------------------------------------------------------------------------------------------
+
+
+class SylvesterSolver:
+    """Batched solutions of ``A X - X Ap = Y`` (Bartels-Stewart on complex Schur forms).
+
+    Both Schur forms are computed once (``O(na^3 + np^3)``); each right-hand side then costs
+    ``O(na np (na + np))``, and a batch of ``m`` right-hand sides is solved with one
+    triangular solve of ``m`` columns per row of ``A`` (Golub, Nash and Van Loan's row
+    recursion). ``sep`` is the smallest distance between the eigenvalues of ``A`` and ``Ap``
+    (the equation is singular when it is zero).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> S = SylvesterSolver(np.array([[-1.0]]), np.array([[2.0]]))
+    >>> S.solve(np.ones((1, 1, 1))).round(12).tolist()  # -1 x - 2 x = 1
+    [[[-0.333333333333]]]
+    """
+
+    def __init__(self, A, Ap):
+        A = np.atleast_2d(np.asarray(A, dtype=float)) if np.size(A) else np.zeros((0, 0))
+        Ap = np.atleast_2d(np.asarray(Ap, dtype=float)) if np.size(Ap) else np.zeros((0, 0))
+        self.na, self.np_ = A.shape[0], Ap.shape[0]
+        if self.na:
+            self.T1, self.U = sla.schur(A.astype(complex), output="complex")
+        else:
+            self.T1, self.U = np.zeros((0, 0), complex), np.zeros((0, 0), complex)
+        if self.np_:
+            self.T2, self.V = sla.schur(Ap.astype(complex), output="complex")
+        else:
+            self.T2, self.V = np.zeros((0, 0), complex), np.zeros((0, 0), complex)
+        d1, d2 = np.diag(self.T1), np.diag(self.T2)
+        self.sep = float(np.abs(d1[:, None] - d2[None, :]).min()) if d1.size and d2.size \
+            else np.inf
+
+    def solve(self, Y) -> np.ndarray:
+        """``X`` with ``A X_k - X_k Ap = Y_k`` for each ``Y_k`` of the batch ``Y`` (m, na, np)."""
+        Y = np.asarray(Y, dtype=float)
+        m = Y.shape[0]
+        if self.na == 0 or self.np_ == 0:
+            return np.zeros((m, self.na, self.np_))
+        Yt = self.U.conj().T @ Y @ self.V
+        X = np.zeros_like(Yt)
+        eye = np.eye(self.np_)
+        for i in range(self.na - 1, -1, -1):
+            rhs = Yt[:, i, :]
+            if i + 1 < self.na:
+                rhs = rhs - np.einsum("k,mkj->mj", self.T1[i, i + 1:], X[:, i + 1:, :])
+            # X_i (t_ii I - T2) = rhs  <=>  (t_ii I - T2)^T X_i^T = rhs^T (lower triangular)
+            X[:, i, :] = sla.solve_triangular((self.T1[i, i] * eye - self.T2).T, rhs.T,
+                                              lower=True).T
+        return (self.U @ X @ self.V.conj().T).real
+
+
+def system_pencil_states(M0, N0) -> int | None:
+    """``nc`` if ``N0 = [[I_nc, 0], [0, 0]]`` (a system pencil with ``E = I``), else ``None``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> N0 = np.zeros((3, 2)); N0[0, 0] = 1.0
+    >>> system_pencil_states(np.ones((3, 2)), N0)
+    1
+    """
+    N0 = np.atleast_2d(np.asarray(N0, dtype=float))
+    r, k = N0.shape
+    nc = int(round(np.trace(N0[: min(r, k), : min(r, k)]))) if N0.size else 0
+    if nc < 0 or nc > min(r, k):
+        return None
+    E = np.zeros_like(N0)
+    E[:nc, :nc] = np.eye(nc)
+    return nc if np.array_equal(N0, E) else None
+
+
+@dataclass
+class AnnihilatorEquations:
+    """The conditions ``w(s) (M0 - s N0) = 0`` on rows ``w = C (sI - A)^{-1} B + D`` with fixed
+    ``(A, C)``, reduced to the unknowns ``z = [vec(B_o), vec(D_o)]``.
+
+    For a system pencil ``M0 = [[Ap, Bp], [Cp, Dp]]``, ``N0 = [[I, 0], [0, 0]]`` (``nc``
+    state rows and columns) split ``B = [B_x, B_o]``, ``D = [D_x, D_o]`` along the rows of the
+    pencil. The constant equations ``B M0 - A B N0 = 0``, ``D N0 = 0``, ``D M0 - C B N0 = 0``
+    (module docstring) read ``A B_x - B_x Ap = B_o Cp`` (a Sylvester equation: ``B_x`` is a
+    linear function of ``B_o`` when ``A`` and ``Ap`` have no common eigenvalue), ``D_x = 0``
+    and the small system ``K z = 0``::
+
+        B_x Bp + B_o Dp = 0,   D_o Cp - C B_x = 0,   D_o Dp = 0.
+
+    ``K`` has ``nf k_in + q (nc + k_in)`` rows and ``(nf + q) r_o`` columns (``nf`` the order
+    of ``A``, ``q`` its outputs, ``k_in`` the input columns and ``r_o`` the output rows of the
+    pencil): for a plant of order ``n`` it is ``O(eta)`` pencils wide instead of the
+    ``(eta + 1) (n + r_o)`` of the block-Toeplitz system, and is built with one Sylvester
+    solver (``O(n^3)`` Schur forms, then ``O(eta^2 r_o n^2)``). ``X[m]`` is ``B_x`` for the
+    ``m``-th unit ``B_o`` unknown.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.diag([-1.0, -2.0]); B = np.ones((2, 1)); C = np.eye(2); D = np.zeros((2, 1))
+    >>> M0 = np.block([[A, B], [C, D]])
+    >>> eq = annihilator_equations(np.array([[-3.0]]), np.ones((1, 1)), M0, 2)
+    >>> eq.K.shape  # 1 + 1*(2 + 1) equations on (1 + 1) * 2 unknowns
+    (4, 4)
+    """
+
+    K: np.ndarray
+    X: np.ndarray  # (nf * r_o, nf, nc)
+    nf: int
+    q: int
+    nc: int
+    ro: int
+    sep: float
+
+    def rows(self, z) -> tuple[np.ndarray, np.ndarray]:
+        """``(B, D)`` (pencil rows) of the unknowns ``z`` (a vector)."""
+        nb = self.nf * self.ro
+        Bo = z[:nb].reshape(self.nf, self.ro)
+        Bx = np.tensordot(z[:nb], self.X, axes=1) if nb else np.zeros((self.nf, self.nc))
+        Do = z[nb:].reshape(self.q, self.ro)
+        return (np.hstack([Bx, Bo]),
+                np.hstack([np.zeros((self.q, self.nc)), Do]))
+
+
+def annihilator_equations(A, C, M0, nc: int) -> AnnihilatorEquations:
+    """Reduced equations of the left annihilators realised on ``(A, C)`` (see
+    :class:`AnnihilatorEquations`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> M0 = np.block([[np.array([[-1.0]]), np.ones((1, 1))], [np.ones((2, 1)), np.zeros((2, 1))]])
+    >>> annihilator_equations(np.zeros((0, 0)), np.zeros((1, 0)), M0, 1).K.shape
+    (2, 2)
+    """
+    A = np.atleast_2d(np.asarray(A, dtype=float)) if np.size(A) else np.zeros((0, 0))
+    M0 = np.atleast_2d(np.asarray(M0, dtype=float))
+    nf = A.shape[0]
+    C = np.asarray(C, dtype=float)
+    C = C.reshape(-1, nf) if nf else np.zeros((C.shape[0] if C.ndim == 2 else 1, 0))
+    q = C.shape[0]
+    Ap, Bp = M0[:nc, :nc], M0[:nc, nc:]
+    Cp, Dp = M0[nc:, :nc], M0[nc:, nc:]
+    ro, kin = Cp.shape[0], Bp.shape[1]
+    solver = SylvesterSolver(A, Ap)
+    nb = nf * ro
+    # unit B_o = E_ij: right-hand side E_ij Cp (row i = Cp[j])
+    Y = np.einsum("ia,jb->ijab", np.eye(nf), Cp).reshape(nb, nf, nc)
+    X = solver.solve(Y)
+    E = np.einsum("ia,jb->ijab", np.eye(nf), Dp).reshape(nb, nf, kin)  # B_o Dp
+    col_b = [(np.einsum("mij,jk->mik", X, Bp) + E).reshape(nb, nf * kin),
+             -np.einsum("li,mij->mlj", C, X).reshape(nb, q * nc),
+             np.zeros((nb, q * kin))]
+    # unit D_o = E_lj: D_o Cp (row l = Cp[j]) and D_o Dp
+    col_d = [np.zeros((q * ro, nf * kin)),
+             np.einsum("la,jb->ljab", np.eye(q), Cp).reshape(q * ro, q * nc),
+             np.einsum("la,jb->ljab", np.eye(q), Dp).reshape(q * ro, q * kin)]
+    K = np.hstack([np.vstack([col_b[i], col_d[i]]) for i in range(3)]).T
+    return AnnihilatorEquations(K=K, X=X, nf=nf, q=q, nc=nc, ro=ro, sep=solver.sep)
+
+
+def basis_poles(eta: int, A, scale: float = 1.0, discrete: bool = False) -> list:
+    """Reference poles of the coordinates of :class:`StateNullspace` (not filter poles).
+
+    A left annihilator of a plant of order ``n`` has a numerator whose output part behaves like
+    the plant's own characteristic polynomial: it is small between the plant's modes and large
+    far from them, so its value at a plant-scaled point is a sum of much larger terms in any
+    basis that does not know the modes (monomials ``(s/wc)^k``: errors ``eps (|s|/wc)^eta``
+    relative). The reference denominator is therefore built from the plant's modes: ``eta``
+    eigenvalues ``lam`` of ``A`` (evenly spread over the list sorted by modulus, conjugate pairs
+    kept together), each moved to ``lam - |lam| / 2`` (continuous time; ``lam / 2`` in discrete
+    time), i.e. half its modulus away, so that ``n / d`` is of moderate size everywhere and the
+    Sylvester equations of :func:`annihilator_equations` stay well separated (distance at
+    least ``|lam| / 2``). Missing poles (more poles than modes) are spread geometrically over
+    the plant's frequency range. The space does not depend on this choice (only its basis).
+
+    Examples
+    --------
+    >>> basis_poles(2, -np.diag([1.0, 4.0]))
+    [-1.5, -6.0]
+    """
+    if eta == 0:
+        return []
+    A = np.atleast_2d(np.asarray(A, dtype=float)) if np.size(A) else np.zeros((0, 0))
+    ev = np.linalg.eigvals(A) if A.size else np.zeros(0, dtype=complex)
+    big = float(np.abs(ev).max()) if ev.size else 1.0
+    tiny = 1e-8 * max(big, 1e-300)
+    # modes: a real eigenvalue or one of each conjugate pair (Im > 0)
+    modes = sorted([e for e in ev if e.imag > tiny or (abs(e.imag) <= tiny)],
+                   key=lambda e: abs(e))
+    modes = [complex(e.real, 0.0) if abs(e.imag) <= tiny else complex(e) for e in modes]
+
+    def moved(e):
+        if discrete:
+            return e / 2
+        r = abs(e)
+        if r <= tiny:
+            return complex(-float(scale), 0.0)
+        return e - r / 2
+
+    out: list = []
+    if modes:
+        idx = np.unique(np.round(np.linspace(0, len(modes) - 1, len(modes))).astype(int))
+        order = list(idx)
+        # spread: take every k-th mode first, then fill
+        step = max(1, len(modes) // max(eta, 1))
+        order = list(range(0, len(modes), step)) + [k for k in range(len(modes))
+                                                   if k % step]
+        for k in order:
+            need = eta - len(out)
+            if need <= 0:
+                break
+            p = moved(modes[k])
+            if abs(p.imag) > 0:
+                if need >= 2:
+                    out += [p, p.conjugate()]
+                else:
+                    out.append(complex(-abs(p), 0.0) if not discrete else complex(abs(p), 0.0))
+            else:
+                out.append(p)
+    if len(out) < eta:
+        mags = np.abs(ev)[np.abs(ev) > tiny]
+        lo = float(mags.min()) if mags.size else float(scale)
+        hi = float(mags.max()) if mags.size else float(scale)
+        extra = eta - len(out)
+        if discrete:
+            fill = list(np.linspace(-0.8, 0.8, extra)) if extra > 1 else [0.3]
+        else:
+            fill = list(-np.geomspace(lo / 2, hi * 2, extra)) if extra > 1 else [-float(scale)]
+        out += [complex(f, 0.0) for f in fill]
+    return [p.real if p.imag == 0 else p for p in out]
+
+
+@dataclass
+class StateNullspace:
+    """The degree-``eta`` left annihilators of a system pencil, in state-space coordinates.
+
+    Solution ``i`` is ``w_i(s) = c (sI - L)^{-1} betas[i] + deltas[i]`` on the fixed
+    observable chain ``(L, c) = observable_pair(poles)`` of distinct reference poles
+    (:func:`basis_poles`). Its pole-free numerator is ``n_i(s) = w_i(s) d(s)``,
+    ``d(s) = prod_k (s - p_k) / scale`` (:meth:`numerators`); :meth:`realize` gives the same
+    numerators over any other denominator by output injection. ``coords`` are orthonormal
+    rows spanning the space in the scaled unknowns of the reduced equations (``z = coords /
+    colscale``), on which constraints are measured (:meth:`constraint_is_active`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.diag([-1.0, -2.0]); B = np.ones((2, 1)); C = np.eye(2); D = np.zeros((2, 1))
+    >>> M0 = np.block([[A, B], [C, D]]); N0 = np.zeros((4, 3)); N0[:2, :2] = np.eye(2)
+    >>> state_nullspace(M0, N0, 1).dim
+    1
+    """
+
+    L: np.ndarray
+    c: np.ndarray
+    betas: np.ndarray  # (q, eta, r)
+    deltas: np.ndarray  # (q, r)
+    poles: list
+    scale: float
+    eqs: AnnihilatorEquations | None  # None: a single given row (:meth:`single_row`)
+    coords: np.ndarray  # (q, nz) orthonormal rows
+    colscale: np.ndarray  # (nz,)
+    residual: float = 0.0  # largest singular value of the scaled K on the space, relative
+    #: ``(M0, N0, degrees, discrete)`` of the pencil, to solve on other chains (``realize``)
+    pencil: tuple | None = None
+
+    @property
+    def dim(self) -> int:
+        """Number of independent solutions."""
+        return self.deltas.shape[0]
+
+    @property
+    def eta(self) -> int:
+        """Degree bound."""
+        return self.L.shape[0]
+
+    def _phi(self, lam) -> np.ndarray:
+        eta = self.eta
+        if eta == 0:
+            return np.zeros(0, dtype=complex)
+        return np.linalg.solve((complex(lam) * np.eye(eta) - self.L).T, self.c.ravel()
+                               .astype(complex))
+
+    def numerators(self, lam) -> np.ndarray:
+        """``n_i(lam)`` for every solution (q x r); pole-free (independent of any
+        requested poles)."""
+        ph = self._phi(lam)
+        w = np.einsum("e,qer->qr", ph, self.betas) + self.deltas
+        dd = np.prod([(complex(lam) - p) / self.scale for p in self.poles]) if self.poles \
+            else 1.0
+        return w * dd
+
+    def realize(self, poles) -> PoleNullspace:
+        """The same numerators over the denominator with roots ``poles``.
+
+        Output injection (a left coprime factor, as Varga's ``glcf``): with ``K`` placing the
+        eigenvalues of ``L + K c`` at ``poles`` (slycot ``sb01bd`` on the dual pair), each
+        ``w_i`` becomes ``M w_i = (L + K c, beta_i + K delta_i, c, delta_i)``, ``M = d/d_new``
+        a scalar (its zeros are the reference poles): no rank decision.
+        """
+        pl = list(poles) if len(poles) else []
+        if len(pl) != self.eta:
+            raise ValueError(f"{len(pl)} poles given for degree {self.eta}")
+        if self.eta == 0:
+            return PoleNullspace(L=self.L, c=self.c, betas=self.betas, deltas=self.deltas,
+                                 scale=self.scale, source=self)
+        observable_pair(pl)  # validates conjugate pairs
+        import control as ct  # local: only this method needs it
+
+        Kt = ct.place_varga(self.L.T, self.c.T, np.asarray(pl, dtype=complex))
+        K = -np.asarray(Kt).T  # (eta, 1)
+        Ln = self.L + K @ self.c
+        betas = self.betas + K[None, :, :] * self.deltas[:, None, :]
+        cn = self.c.copy()
+        return PoleNullspace(L=Ln, c=cn, betas=betas, deltas=self.deltas.copy(),
+                             scale=self.scale, source=self)
+
+    @classmethod
+    def single_row(cls, L, B, c, D, scale: float = 1.0, pencil=None) -> StateNullspace:
+        """A one-dimensional space spanned by the row ``w = c (sI - L)^{-1} B + D`` (e.g. the
+        only basis row of the least degree, from the staircase: nothing to solve)."""
+        L = np.atleast_2d(np.asarray(L, dtype=float)) if np.size(L) else np.zeros((0, 0))
+        c = np.asarray(c, dtype=float).reshape(1, L.shape[0])
+        B = np.asarray(B, dtype=float).reshape(L.shape[0], -1)
+        D = np.asarray(D, dtype=float).reshape(1, -1)
+        nrm = max(float(np.linalg.norm(B) + np.linalg.norm(D)), 1e-300)
+        return cls(L=L, c=c, betas=B[None] / nrm, deltas=D / nrm,
+                   poles=list(np.linalg.eigvals(L)) if L.size else [], scale=float(scale),
+                   eqs=None, coords=np.ones((1, 1)), colscale=np.ones(1), pencil=pencil)
+
+    def constraint_rows(self, b, lam) -> np.ndarray:
+        """Rows (real and imaginary parts) on the scaled unknowns expressing
+        ``w(lam) b = 0`` (equivalently ``n(lam) b = 0``)."""
+        eq = self.eqs
+        b = np.asarray(b).ravel().astype(complex)
+        bx, bo = b[: eq.nc], b[eq.nc:]
+        ph = self._phi(lam)
+        nb = eq.nf * eq.ro
+        rb = (np.einsum("e,j->ej", ph, bo).ravel()
+              + (np.einsum("e,mej,j->m", ph, eq.X, bx) if nb and eq.nc else 0.0))
+        row = np.concatenate([rb, bo]) / self.colscale
+        if not np.any(row.imag):
+            return row.real.reshape(1, -1)
+        return np.vstack([row.real, row.imag])
+
+    def constraint_is_active(self, b, lam, tol: TolerancePolicy, ref: float,
+                             size: int) -> bool:
+        """Whether ``n(lam) b = 0`` lowers the dimension of the space: the largest singular
+        value of the unit constraint rows on :attr:`coords`, times ``max(ref, 1)``, against
+        ``tol.threshold(ref, size)`` (the rule of :func:`constraint_is_active`)."""
+        if self.eqs is None:  # a single row: |w(lam) b| against the size of its terms
+            ph = self._phi(lam)
+            b = np.asarray(b).ravel()
+            val = abs(complex((ph @ self.betas[0] + self.deltas[0]) @ b))
+            size_ = (np.linalg.norm(ph) * np.linalg.norm(self.betas[0])
+                     + np.linalg.norm(self.deltas[0])) * np.linalg.norm(b)
+            return bool(size_ > 0 and val / size_ * max(ref, 1.0)
+                        > tol.threshold(ref, size))
+        ex = self.constraint_rows(b, lam)
+        nrm = np.linalg.norm(ex, axis=1)
+        keep = nrm > 0
+        if self.dim == 0 or not keep.any():
+            return False
+        ex = ex[keep] / nrm[keep, None] * max(ref, 1.0)
+        return bool(np.linalg.norm(ex @ self.coords.T, 2) > tol.threshold(ref, size))
+
+
+def nullspace_dimension(degrees, eta: int) -> int:
+    """``sum_i max(0, eta - eta_i + 1)``: the number of independent left annihilators of
+    degree ``<= eta`` for left minimal indices ``eta_i`` (predictable-degree property).
+
+    Examples
+    --------
+    >>> nullspace_dimension([0, 2], 2)
+    4
+    """
+    return int(sum(max(0, eta - int(d) + 1) for d in degrees))
+
+
+def state_nullspace(M0, N0, eta: int, tol: TolerancePolicy | None = None, scale: float = 1.0,
+                    degrees=None, discrete: bool = False, poles=None,
+                    pair=None) -> StateNullspace:
+    """All left annihilators of degree ``<= eta`` of a system pencil, in state space.
+
+    Parameters
+    ----------
+    M0, N0 : ndarray
+        System pencil ``M0 - s N0``, ``N0 = [[I_nc, 0], [0, 0]]``
+        (:func:`system_pencil_states`).
+    eta : int
+        Degree bound.
+    tol : TolerancePolicy, optional
+        Rank policy (only for the left minimal indices when ``degrees`` is not given).
+    scale : float
+        Plant frequency scale (reference poles without plant eigenvalues; numerator scale).
+    degrees : list of int, optional
+        The left minimal indices (:func:`tvcfdi.lti.pencil.glnull`); computed when omitted.
+    discrete : bool
+        Place the reference poles for a discrete-time plant.
+    poles : sequence, optional
+        Reference poles (default :func:`basis_poles`), realised on :func:`observable_pair`.
+    pair : (L, c), optional
+        An observable pair of order ``eta`` to realise the rows on instead (e.g. the minimal
+        realisation of one basis row of degree ``eta`` from :func:`tvcfdi.lti.pencil.glnull`,
+        whose orthogonal coordinates evaluate accurately); its eigenvalues must not be
+        eigenvalues of the plant.
+
+    Returns
+    -------
+    StateNullspace
+
+    Notes
+    -----
+    The dimension is not decided here: it is ``sum_i max(0, eta - eta_i + 1)`` from the left
+    minimal indices of the staircase (Varga, *Solving Fault Diagnosis Problems*, 2017,
+    Sec. 7.4 / the predictable-degree property of a minimal basis). The rows are realised on
+    the chain of distinct reference poles (:func:`basis_poles`), the state part eliminated by
+    a Sylvester equation (:func:`annihilator_equations`), and the remaining small system
+    ``K z = 0`` (columns scaled to unit norm) solved by one SVD: its ``dim`` smallest right
+    singular vectors, polished by :func:`refine_toward_null`. ``residual`` reports the largest
+    of those singular values relative to ``||K||`` (rounding level when the indices are
+    right). Cost ``O(n^3 + eta^2 r_o n^2)`` for a plant of order ``n`` with ``r_o`` output
+    rows, against ``O((eta n)^3)`` for the block-Toeplitz SVD of :func:`poly_nullspace`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.diag([-1.0, -2.0]); B = np.ones((2, 1)); C = np.eye(2); D = np.zeros((2, 1))
+    >>> M0 = np.block([[A, B], [C, D]]); N0 = np.zeros((4, 3)); N0[:2, :2] = np.eye(2)
+    >>> sp = state_nullspace(M0, N0, 1)
+    >>> w = sp.realize([-3.0])
+    >>> s = 0.5j
+    >>> row = w.deltas[0] + (w.c @ np.linalg.solve(s * np.eye(1) - w.L, w.betas[0])).ravel()
+    >>> bool(np.linalg.norm(row @ (M0 - s * N0)) < 1e-12)
+    True
+    """
+    tol = tol or TolerancePolicy()
+    M0 = np.atleast_2d(np.asarray(M0, dtype=float))
+    nc = system_pencil_states(M0, N0)
+    if nc is None:
+        raise ValueError("state_nullspace needs a system pencil with N0 = [[I, 0], [0, 0]]")
+    if degrees is None:
+        from .pencil import glnull  # local: pencil does not import this module
+
+        degrees = glnull(M0[:nc, :nc], M0[:nc, nc:], M0[nc:, :nc], M0[nc:, nc:],
+                         tol=tol).degrees
+    q = nullspace_dimension(degrees, eta)
+    if pair is not None:
+        L, c = (np.atleast_2d(np.asarray(x, dtype=float)) for x in pair)
+        poles = list(np.linalg.eigvals(L)) if L.size else []
+    else:
+        if poles is None:
+            poles = basis_poles(eta, M0[:nc, :nc], scale, discrete)
+        L, c = observable_pair(poles)
+    eqs = annihilator_equations(L, c, M0, nc)
+    K = eqs.K
+    nz = K.shape[1]
+    cs = np.linalg.norm(K, axis=0)
+    cs[cs == 0] = 1.0
+    Ks = K / cs
+    if q == 0:
+        Z = np.zeros((0, nz))
+        resid = 0.0
+    elif Ks.shape[0] == 0:
+        Z = np.eye(nz)[:q]
+        resid = 0.0
+    else:
+        u, sv, vt = np.linalg.svd(Ks, full_matrices=True)
+        sv_full = np.concatenate([sv, np.zeros(nz - sv.size)])
+        rank = nz - q
+        resid = float(sv_full[rank] / sv_full[0]) if sv_full[0] > 0 and rank < nz else 0.0
+        Z = vt[rank:]
+        if rank > 0:
+            Z = refine_toward_null(Ks, Z.T, u[:, :rank], sv[:rank], vt[:rank]).T
+            Z = np.linalg.qr(Z.T)[0].T
+    zs = Z / cs
+    betas = np.zeros((q, eta, M0.shape[0]))
+    deltas = np.zeros((q, M0.shape[0]))
+    for i in range(q):
+        betas[i], deltas[i] = eqs.rows(zs[i])
+    return StateNullspace(L=L, c=c, betas=betas, deltas=deltas, poles=poles, scale=float(scale),
+                          eqs=eqs, coords=Z, colscale=cs, residual=resid,
+                          pencil=(M0, N0, list(degrees), discrete))
