@@ -203,3 +203,49 @@ def test_bench_baseline_ab08nd_b747(benchmark, b747):
 def test_bench_baseline_ss2tf_b747(benchmark, b747):
     G = benchmark(ct.ss2tf, b747.sys)
     assert G.noutputs == 6
+
+
+# --- efdisyn against the plant order (issue 10, items 4 and 5) -------------------------------
+# The random plants of the issue: np.random.seed(n); control.rss(n, 4, 2), control input 0,
+# disturbance input 1, sensor faults on outputs 0..2, SFDI = I3, default options; the least
+# order of each row is about n - 1. Each order n has its group with the two baselines on the
+# same plant in the same run (ss2tf of the whole plant and one ab08nd call).
+SCALING_ORDERS = [5, 10, 20, 40, 80]
+
+
+def _issue_plant(n: int):
+    state = np.random.get_state()  # noqa: NPY002 - control.rss uses the global generator
+    np.random.seed(n)  # noqa: NPY002 - the issue's plants are defined by this seed
+    G = ct.rss(n, 4, 2)
+    np.random.set_state(state)  # noqa: NPY002
+    return fdimodset(ct.ss(G.A, G.B, G.C, G.D), controls=[0], disturbances=[1],
+                     faults_sen=[0, 1, 2])
+
+
+@pytest.fixture(scope="module", params=SCALING_ORDERS, ids=lambda n: f"n{n}")
+def issue_plant(request):
+    return request.param, _issue_plant(request.param)
+
+
+def test_bench_efdisyn_scaling(benchmark, issue_plant):
+    n, m = issue_plant
+    benchmark.group = f"efdisyn-rss-n{n:02d}"
+    benchmark.extra_info["n"] = n
+    Qs, Rs, infos = benchmark.pedantic(efdisyn, args=(m, np.eye(3)), rounds=3 if n >= 40 else 5,
+                                       iterations=1)
+    benchmark.extra_info["orders"] = [i.order for i in infos]
+    assert len(infos) == 3
+
+
+def test_bench_efdisyn_scaling_baseline_ss2tf(benchmark, issue_plant):
+    n, m = issue_plant
+    benchmark.group = f"efdisyn-rss-n{n:02d}"
+    G = benchmark.pedantic(ct.ss2tf, args=(m.sys,), rounds=3 if n >= 40 else 5, iterations=1)
+    assert G.noutputs == 4
+
+
+def test_bench_efdisyn_scaling_baseline_ab08nd(benchmark, issue_plant):
+    n, m = issue_plant
+    benchmark.group = f"efdisyn-rss-n{n:02d}"
+    out = benchmark(_ab08nd, m)
+    assert out[1] == 4

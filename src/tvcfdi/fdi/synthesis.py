@@ -35,6 +35,7 @@ import control as ct
 import numpy as np
 
 from tvcfdi.lti.nullspace import (
+    StateNullspace,
     annihilator_equations,
     observable_pair,
     refine_toward_null,
@@ -155,9 +156,19 @@ def _design(
             if seq is not None:
                 cand = []  # done
         for eta in cand:
-            pl = pole_list(eta, poles, sdeg, pr.dt)
-            check_poles(pl, smarg, pr.dt)
-            sol = P.solutions(pl)
+            sp = P.space(eta)
+            if poles is None and isinstance(sp, StateNullspace) and sp.eqs is None:
+                # high degree, no requested poles: the staircase row keeps its stable poles,
+                # the others go to sdeg (Varga's convention; see StateNullspace.stabilized)
+                sd = default_sdeg(pr.dt) if sdeg is None else float(sdeg)
+                check_poles([sd], smarg, pr.dt)
+                sol = sp.stabilized(sd, sd if smarg is None else float(smarg),
+                                    is_discrete(pr.dt))
+                pl = list(np.linalg.eigvals(sol.L))
+            else:
+                pl = pole_list(eta, poles, sdeg, pr.dt)
+                check_poles(pl, smarg, pr.dt)
+                sol = P.solutions(pl)
             weak, strong = detect_flags(P, pl, det_f, lams, tol, base_dim=sol.dim, space=sol)
             if not (weak.all() and strong.all()):
                 continue

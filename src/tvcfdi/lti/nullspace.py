@@ -20,6 +20,7 @@ with only ``eta`` states, and its poles are assigned at the same time.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -608,7 +609,22 @@ def basis_poles(eta: int, A, scale: float = 1.0, discrete: bool = False) -> list
         else:
             fill = list(-np.geomspace(lo / 2, hi * 2, extra)) if extra > 1 else [-float(scale)]
         out += [complex(f, 0.0) for f in fill]
-    return [p.real if p.imag == 0 else p for p in out]
+    # distinct poles (repeated plant modes give repeated candidates): scale a duplicate (with
+    # its conjugate) by 1.07 until it is 2 % of its modulus from the others and the plant
+    res: list = []
+    k = 0
+    while k < len(out):
+        p = out[k]
+        pair = abs(p.imag) > 0 and k + 1 < len(out) and out[k + 1] == p.conjugate()
+        for _ in range(200):
+            near = [q for q in res if abs(q - p) < 0.02 * max(abs(p), 1e-3)]
+            close = ev.size and np.abs(ev - p).min() < 0.02 * max(abs(p), 1e-3)
+            if not near and not close:
+                break
+            p = p * 1.07
+        res += [p, p.conjugate()] if pair else [p]
+        k += 2 if pair else 1
+    return [p.real if p.imag == 0 else p for p in res]
 
 
 @dataclass
@@ -688,7 +704,10 @@ class StateNullspace:
         observable_pair(pl)  # validates conjugate pairs
         import control as ct  # local: only this method needs it
 
-        Kt = ct.place_varga(self.L.T, self.c.T, np.asarray(pl, dtype=complex))
+        with warnings.catch_warnings():
+            # sb01bd's note on the gain size: the rows are polished and checked by the caller
+            warnings.filterwarnings("ignore", message=r"(?s).*numerical stability condition")
+            Kt = ct.place_varga(self.L.T, self.c.T, np.asarray(pl, dtype=complex))
         K = -np.asarray(Kt).T  # (eta, 1)
         Ln = self.L + K @ self.c
         betas = self.betas + K[None, :, :] * self.deltas[:, None, :]
@@ -708,6 +727,47 @@ class StateNullspace:
         return cls(L=L, c=c, betas=B[None] / nrm, deltas=D / nrm,
                    poles=list(np.linalg.eigvals(L)) if L.size else [], scale=float(scale),
                    eqs=None, coords=np.ones((1, 1)), colscale=np.ones(1), pencil=pencil)
+
+    def stabilized(self, sdeg: float, smarg: float, discrete: bool = False) -> PoleNullspace:
+        """The rows with their own poles where stable, the others moved into the margin.
+
+        After Varga's convention for a filter without requested poles (``efdsyn``: the poles of
+        the nullspace basis are kept, those outside the stability domain ``Re p <= smarg``,
+        ``|p| <= smarg`` discrete, are moved by a left coprime factorisation: output injection,
+        slycot ``sb01bd``, which leaves the others in place). Varga moves them all to
+        ``sdeg``; here each is reflected into the stability domain (``Re p -> -|Re p|``, at
+        least ``|sdeg|`` left of the axis; discrete ``p -> 1/conj(p)``, modulus at most
+        ``sdeg``), so the moved poles stay distinct: a pole of multiplicity ``k`` is computed,
+        and realised in floating point, only to ``(eps ||K||)^(1/k)`` (random plant of order 20,
+        seed 23: six poles moved to ``-0.05`` came out at ``+0.15``). Assigning all ``eta``
+        poles to one value is worse still (at ``n = 40``, ``eta = 37``: computed poles at
+        ``Re = +2``).
+        """
+        if self.eta == 0:
+            return self.realize([])
+        ev = np.linalg.eigvals(self.L)
+        bad = np.abs(ev) > smarg if discrete else ev.real > smarg
+        if not bad.any():
+            return PoleNullspace(L=self.L.copy(), c=self.c.copy(), betas=self.betas.copy(),
+                                 deltas=self.deltas.copy(), scale=self.scale, source=self)
+        import control as ct  # local: only this method needs it
+
+        targets = []
+        for p in ev[bad]:
+            if discrete:  # reflected into the unit disc, modulus at most sdeg
+                q = 1.0 / np.conj(p) if abs(p) > 1 else p
+                q = q * min(1.0, float(sdeg) / max(abs(q), 1e-300))
+            else:  # reflected into the left half plane, at least |sdeg| left of the axis
+                q = complex(min(-abs(p.real), float(sdeg)), p.imag)
+            targets.append(q)
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=r"(?s).*numerical stability condition")
+            Kt = ct.place_varga(self.L.T, self.c.T, np.asarray(targets), dtime=discrete,
+                                alpha=float(smarg))
+        K = -np.asarray(Kt).T
+        return PoleNullspace(L=self.L + K @ self.c, c=self.c.copy(),
+                             betas=self.betas + K[None, :, :] * self.deltas[:, None, :],
+                             deltas=self.deltas.copy(), scale=self.scale, source=self)
 
     def constraint_rows(self, b, lam) -> np.ndarray:
         """Rows (real and imaginary parts) on the scaled unknowns expressing
