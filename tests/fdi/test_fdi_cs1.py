@@ -8,8 +8,9 @@ is absent. No copy of the data is kept in the project.
 Setup as in the reference: the nominal model ``SYSACM[7]`` (1-based) in series with
 ``append(ACT, I_md)``, minimal realisation with ``atol = 1e-6`` (21 states), controls 1..22,
 disturbances 23..25, the primary actuators ``[1 2 15 16 17 19 18 20]`` as actuator faults.
-What passes is asserted; what fails today (issue 10) is a strict ``xfail`` naming the cause,
-so a fix shows up.
+What passes is asserted (issue 10: every row of the reference's ``SFDI`` synthesises with the
+default options and with the reference's ``atol = 1e-6``, checked against the ab08nd oracle, a
+decoupling grid, eigenvalues and ``fdisspec``).
 """
 
 from __future__ import annotations
@@ -19,15 +20,17 @@ from pathlib import Path
 import control as ct
 import numpy as np
 import pytest
+from fdi_systems import decoupling_error, oracle_least_order
 
 from tvcfdi.fdi import (
-    FDINumericalError,
     efdisyn,
     fdichkspec,
     fdigenspec,
     fdimodset,
+    fdisspec,
     is_fault_detectable,
 )
+from tvcfdi.fdi.synthesis import DECOUPLING_TOL
 from tvcfdi.lti import minreal
 
 DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "fdt" / "cs1data.jld2"
@@ -89,25 +92,54 @@ def test_cs1_1_specification_is_strongly_feasible_at_dc_with_the_default_atol(cs
     assert orders.tolist() == [9, 9, 9, 8, 7, 7] and least.tolist() == [6, 6, 6, 5, 4, 4]
 
 
-@pytest.mark.parametrize("i", [pytest.param(3, marks=pytest.mark.slow),
-                               pytest.param(4, marks=pytest.mark.slow), 5])
+def _check_row(m, Qs, Rs, infos, i, least):
+    """Independent checks of the filter of row ``i``: indices = ab08nd's, order = the least
+    order of ``fdichkspec``, decoupling on a frequency grid, stability by eigenvalues at the
+    margin ``smarg = -0.2``, and the strong structure at DC recomputed from ``R``."""
+    dec = [j for j in range(len(m.faults)) if SFDI[i, j] == 0]
+    # the left minimal indices are ab08nd's (relative tolerance 1e-8: the model is a minimal
+    # realisation at atol = 1e-6, and ab08nd's indices are the same for every tolerance from
+    # 1e-8 to 1e-6; at 1e-10 and below it keeps near-cancelled modes, e.g. [1, 1, 1, 12] for
+    # row 1); the least order is the smallest index that detects the row's faults
+    # (fdichkspec's leastorders, test above: [6, 6, 6, 5, 4, 4])
+    assert sorted(infos[0].degs) == oracle_least_order(m, dec, 1e-8)[1]
+    assert infos[0].order == least
+    assert infos[0].S.astype(int)[0].tolist() == SFDI[i].tolist()
+    assert np.linalg.eigvals(Qs[0].sys.A).real.max() <= -0.2 + 1e-9
+    assert fdisspec(Rs[0], 0.0, fd_gain_tol=1e-3).astype(int)[0].tolist() == SFDI[i].tolist()
+    ev = np.abs(np.linalg.eigvals(m.sys.A))
+    ev = ev[ev > 1e-9]
+    lams = [1j * w for w in np.logspace(np.log10(ev.min()) - 1, np.log10(ev.max()) + 1, 9)]
+    err = decoupling_error(m, Qs[0], list(m.disturbances) + [m.faults[j] for j in dec], lams)
+    assert err <= DECOUPLING_TOL
+
+
+# issue 10: rows 1-3 (least degree 6) used to fail the final structure check and every row with
+# the reference's atol = 1e-6 the decoupling acceptance, on the polynomial (monomial) solution
+# spaces; degrees above POLY_MAX_DEGREE now use the state-space route (docs/fdi.md, §3)
+LEAST = [6, 6, 6, 5, 4, 4]
+
+
+@pytest.mark.parametrize("i", range(6))
 def test_cs1_1_synthesis_with_the_default_atol(cs1, i):
     m, _, _ = cs1
     Qs, Rs, infos = efdisyn(m, SFDI[[i]], fd_gain_tol=1e-3, fd_freq=0.0, sdeg=-5.0,
                             smarg=-0.2)
-    assert infos[0].S.astype(int)[0].tolist() == SFDI[i].tolist()
-    assert np.all(np.linalg.eigvals(Qs[0].sys.A).real <= -0.2 + 1e-9)
-    # the decoupling residual and the structure are checked inside efdisyn (DECOUPLING_TOL)
+    _check_row(m, Qs, Rs, infos, i, LEAST[i])
 
 
-@pytest.mark.xfail(strict=True, raises=FDINumericalError,
-                   reason="issue 10: rows 1-3 of SFDI: the chosen combination of the degree-6 "
-                   "solutions fails the final structure check (a fault not detected)")
-@pytest.mark.parametrize("i", [0, pytest.param(1, marks=pytest.mark.slow),
-                               pytest.param(2, marks=pytest.mark.slow)])
-def test_cs1_1_synthesis_with_the_default_atol_rows_1_to_3(cs1, i):
+@pytest.mark.parametrize("i", range(6))
+def test_cs1_1_synthesis_with_the_reference_options(cs1, i):
     m, _, _ = cs1
-    efdisyn(m, SFDI[[i]], fd_gain_tol=1e-3, fd_freq=0.0, sdeg=-5.0, smarg=-0.2)
+    Qs, Rs, infos = efdisyn(m, SFDI[[i]], atol=ATOL, fd_gain_tol=1e-3, fd_freq=0.0,
+                            sdeg=-5.0, smarg=-0.2)
+    _check_row(m, Qs, Rs, infos, i, LEAST[i])
+
+
+def test_cs1_1_bank_in_one_call(cs1):
+    m, _, _ = cs1
+    Qs, Rs, infos = efdisyn(m, SFDI, fd_gain_tol=1e-3, fd_freq=0.0, sdeg=-5.0, smarg=-0.2)
+    assert [i.order for i in infos] == LEAST
 
 
 def test_cs1_1_specification_is_strongly_feasible_at_dc(cs1):
@@ -118,16 +150,6 @@ def test_cs1_1_specification_is_strongly_feasible_at_dc(cs1):
     m, _, _ = cs1
     rd, _, _ = fdichkspec(m, SFDI, atol=ATOL, fd_gain_tol=1e-3, fd_freq=0.0)
     assert np.all(rd > 0)
-
-
-@pytest.mark.xfail(strict=True, raises=FDINumericalError,
-                   reason="issue 10, item 4: with atol=1e-6 the decoupling residual is "
-                   "1.4e-6..5e-5, above the fixed 1e-7 acceptance (not scaled with atol)")
-def test_cs1_1_synthesis_with_the_reference_options(cs1):
-    m, _, _ = cs1
-    Qs, Rs, infos = efdisyn(m, SFDI[[0]], atol=ATOL, fd_gain_tol=1e-3, fd_freq=0.0,
-                            sdeg=-5.0, smarg=-0.2)
-    assert infos[0].S.astype(int)[0].tolist() == SFDI[0].tolist()
 
 
 def _rows(S) -> set[tuple[int, ...]]:

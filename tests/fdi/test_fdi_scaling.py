@@ -32,11 +32,13 @@ from tvcfdi.fdi import efdisyn, fdimodset, fditspec
 from tvcfdi.fdi.synthesis import DECOUPLING_TOL
 
 
-def issue_plant(n: int, seed: int):
-    """The random plant of issue 10 (global numpy seed, as ``control.rss`` uses it)."""
+def issue_plant(n: int, seed: int, p: int = 4):
+    """The random plant of issue 10 (global numpy seed, as ``control.rss`` uses it); ``p``
+    outputs (4 in the issue: one basis vector per row; more give several, the general
+    state-space route of reduced Sylvester equations instead of the single staircase row)."""
     state = np.random.get_state()  # noqa: NPY002 - control.rss uses the global generator
     np.random.seed(seed)  # noqa: NPY002 - the issue's plants are defined by this seed
-    G = ct.rss(n, 4, 2)
+    G = ct.rss(n, p, 2)
     np.random.set_state(state)  # noqa: NPY002
     return G, fdimodset(ct.ss(G.A, G.B, G.C, G.D), controls=[0], disturbances=[1],
                         faults_sen=[0, 1, 2])
@@ -48,8 +50,8 @@ def _grid(G):
     return [1j * w for w in np.logspace(np.log10(ev.min()) - 1, np.log10(ev.max()) + 1, 9)]
 
 
-def check_bank(n: int, seed: int, exact_order: bool):
-    G, m = issue_plant(n, seed)
+def check_bank(n: int, seed: int, exact_order: bool, p: int = 4):
+    G, m = issue_plant(n, seed, p)
     Qs, Rs, infos = efdisyn(m, np.eye(3))
     lams = _grid(G)
     for i in range(3):
@@ -90,6 +92,14 @@ def test_random_plants_n40(seed):
 @pytest.mark.parametrize("n", [10, 30, 60, 80])
 def test_random_plants_up_to_n80(n):
     check_bank(n, n, exact_order=n <= 30)
+
+
+@pytest.mark.parametrize("p, n", [(6, 30), pytest.param(6, 40, marks=pytest.mark.slow),
+                                  pytest.param(8, 40, marks=pytest.mark.slow)])
+def test_random_plants_with_several_basis_vectors(p, n):
+    # 6 outputs: 3 basis vectors of degree 10 per row at n = 30 (reduced Sylvester equations on
+    # a staircase row's coordinates), 8 outputs: 5 of degrees 7, 8 at n = 40
+    check_bank(n, n, exact_order=True, p=p)
 
 
 def test_state_space_route_is_used_above_the_polynomial_degrees():

@@ -37,10 +37,11 @@ from .model import FDIModel
 #: to it (only its direction matters, see :func:`_g_eval`)
 POLE_COND_LIMIT = 1e12
 #: solution spaces of degree up to this are computed by the polynomial route (block-Toeplitz
-#: SVD in monomials of ``s / wc``, validated on the TVC and CS1 models); higher degrees, where
-#: its cost grows like ``(eta n)^3`` and its accuracy like ``eps (|s|/wc)^eta``, by the
-#: state-space route (staircase basis row or reduced Sylvester equations), see docs/fdi.md
-POLY_MAX_DEGREE = 6
+#: SVD in monomials of ``s / wc``, validated on the TVC models, degrees <= 3); higher degrees,
+#: where its cost grows like ``(eta n)^3`` and its accuracy like ``eps (|s|/wc)^eta`` (CS1_1 at
+#: degree 6 failed with it), by the state-space route (staircase basis row or reduced Sylvester
+#: equations), see docs/fdi.md
+POLY_MAX_DEGREE = 3
 
 
 def is_discrete(dt) -> bool:

@@ -157,9 +157,10 @@ def _design(
                 cand = []  # done
         for eta in cand:
             sp = P.space(eta)
-            if poles is None and isinstance(sp, StateNullspace) and sp.eqs is None:
-                # high degree, no requested poles: the staircase row keeps its stable poles,
-                # the others go to sdeg (Varga's convention; see StateNullspace.stabilized)
+            if poles is None and isinstance(sp, StateNullspace):
+                # high degree, no requested poles: the rows keep the stable poles of their
+                # coordinates (a staircase row's own, or the reference chain's), the others are
+                # moved into the margin (after Varga's convention; StateNullspace.stabilized)
                 sd = default_sdeg(pr.dt) if sdeg is None else float(sdeg)
                 check_poles([sd], smarg, pr.dt)
                 sol = sp.stabilized(sd, sd if smarg is None else float(smarg),

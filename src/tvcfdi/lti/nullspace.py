@@ -702,6 +702,9 @@ class StateNullspace:
             return PoleNullspace(L=self.L, c=self.c, betas=self.betas, deltas=self.deltas,
                                  scale=self.scale, source=self)
         observable_pair(pl)  # validates conjugate pairs
+        p0 = complex(pl[0])
+        if p0.imag == 0 and all(complex(p) == p0 for p in pl):
+            return self._on_multiple_pole(p0.real)
         import control as ct  # local: only this method needs it
 
         with warnings.catch_warnings():
@@ -714,6 +717,39 @@ class StateNullspace:
         cn = self.c.copy()
         return PoleNullspace(L=Ln, c=cn, betas=betas, deltas=self.deltas.copy(),
                              scale=self.scale, source=self)
+
+    def _on_multiple_pole(self, p: float) -> PoleNullspace:
+        """The rows over ``(s - p)^eta`` on an exact chain (``observable_pair([p] * eta)`` with
+        its links scaled to ``r``, so that its states are of one size).
+
+        A pole of multiplicity ``eta`` cannot be placed by output injection in floating point
+        (the computed eigenvalues spread by ``(eps ||K||)^(1/eta)``, and the peak gains of the
+        reference internal form failed on such a cloud). On the chain the basis functions are
+        ``(s - p)^(-k)``, ``k = 0..eta``; at the ``eta + 1`` points ``p + r e^(i theta_k)`` of a
+        circle around the pole (``r = max(|p|, 1e-3 scale)``, ``theta_k`` equispaced, off the
+        real axis) they are ``r^(-k) e^(-i k theta)``: a discrete Fourier matrix, so the
+        coordinates follow from the values ``n(lam) / (lam - p)^eta`` of the pole-free
+        numerators by a perfectly conditioned solve (scaled by ``r^k``).
+        """
+        eta = self.eta
+        r = max(abs(p), 1e-3 * self.scale)
+        L, c = observable_pair([p] * eta)
+        L = p * np.eye(eta) + r * (L - p * np.eye(eta))  # chain links r (balanced states)
+        th = 2 * np.pi * (np.arange(eta + 1) + 0.5) / (eta + 1)
+        lams = p + r * np.exp(1j * th)
+        Phi = np.array([np.concatenate([np.linalg.solve((z * np.eye(eta) - L).T,
+                                                        c.ravel().astype(complex)), [1.0]])
+                        for z in lams])  # (eta+1, eta+1): row k = [c (z_k I - L)^-1, 1]
+        W = np.stack([self.numerators(z) / ((z - p) / self.scale) ** eta for z in lams])
+        # W[k, i, :] = w_i(z_k) over the new denominator (same scale convention as numerators)
+        A = np.vstack([Phi.real, Phi.imag])
+        q, rr = self.dim, self.deltas.shape[1]
+        rhs = W.reshape(eta + 1, q * rr)
+        X = np.linalg.lstsq(A, np.vstack([rhs.real, rhs.imag]), rcond=None)[0]
+        X = X.reshape(eta + 1, q, rr)
+        betas = np.transpose(X[:eta], (1, 0, 2)).copy()
+        return PoleNullspace(L=L, c=c, betas=betas, deltas=X[eta].copy(), scale=self.scale,
+                             source=self)
 
     @classmethod
     def single_row(cls, L, B, c, D, scale: float = 1.0, pencil=None) -> StateNullspace:
