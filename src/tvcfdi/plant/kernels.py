@@ -121,6 +121,105 @@ MAX_REFINE = 40
 EVENT_SPEED_TOL = 1e-10
 EVENT_TIME_TOL = 1e-10
 
+# --- sin, cos and log without libm ---------------------------------------------------------------
+# fdlibm's polynomial kernels (the coefficients of musl's __sin.c, __cos.c and log.c), in plain
+# arithmetic: inlined, they need no call into libm, and a loop over the runs that uses them
+# vectorises (its lanes and its scalar remainder round alike: no fastmath, no FMA contraction,
+# so a run's bits do not depend on its place in the batch). Error at most 1 ulp against glibc
+# (tests/plant/test_plant_libm.py checks); docs/simulator-performance.md has the figures.
+_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
+_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
+_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
+_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+_LG1, _LG2, _LG3 = 6.666666666666735130e-01, 3.999999999940941908e-01, 2.857142874366239149e-01
+_LG4, _LG5, _LG6 = 2.222219843214978396e-01, 1.818357216161805012e-01, 1.531383769920937332e-01
+_LG7 = 1.479819860511658591e-01
+_LN2_HI, _LN2_LO = 6.93147180369123816490e-01, 1.90821492927058770002e-10
+_PIO2 = 1.57079632679489661923
+_INVPIO2 = 6.36619772367581382433e-01
+# pi/2 in two parts, the first with 33 bits (n * _PIO2_1 is exact for |n| < 2^20)
+_PIO2_1, _PIO2_1T = 1.57079632673412561417e+00, 6.07710050650619224932e-11
+#: |x| up to which sin_reduced is within 1 ulp (the two-part reduction of pi/2)
+SIN_REDUCTION_LIMIT = 1.0e5
+
+
+@njit(cache=True, inline="always")
+def kernel_sin(x):
+    """sin(x) for |x| <= pi/4 (fdlibm __kernel_sin without a tail)."""
+    z = x * x
+    w = z * z
+    r = _S2 + z * (_S3 + z * _S4) + z * w * (_S5 + z * _S6)
+    return x + z * x * (_S1 + z * r)
+
+
+@njit(cache=True, inline="always")
+def kernel_cos(x):
+    """cos(x) for |x| <= pi/4 (fdlibm __kernel_cos without a tail)."""
+    z = x * x
+    w = z * z
+    r = z * (_C1 + z * (_C2 + z * _C3)) + w * w * (_C4 + z * (_C5 + z * _C6))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    return w + (((1.0 - w) - hz) + z * r)
+
+
+@njit(cache=True, inline="always")
+def sin_reduced(x):
+    """sin(x), within 1 ulp of glibc's for |x| <= SIN_REDUCTION_LIMIT (math.sin beyond it)."""
+    if not abs(x) <= SIN_REDUCTION_LIMIT:
+        return math.sin(x)
+    n = math.floor(x * _INVPIO2 + 0.5)
+    y = (x - n * _PIO2_1) - n * _PIO2_1T
+    q = np.int64(n)
+    # sin(q pi/2 + y) for q mod 4 = 0, 1, 2, 3: sin y, cos y, -sin y, -cos y
+    v = kernel_cos(y) if (q & 1) != 0 else kernel_sin(y)
+    return -v if (q & 2) != 0 else v
+
+
+@njit(cache=True, inline="always")
+def cos_reduced(x):
+    """cos(x), within 1 ulp of glibc's for |x| <= SIN_REDUCTION_LIMIT (math.cos beyond it)."""
+    if not abs(x) <= SIN_REDUCTION_LIMIT:
+        return math.cos(x)
+    n = math.floor(x * _INVPIO2 + 0.5)
+    y = (x - n * _PIO2_1) - n * _PIO2_1T
+    q = np.int64(n)
+    # cos(q pi/2 + y) for q mod 4 = 0, 1, 2, 3: cos y, -sin y, -cos y, sin y
+    v = kernel_sin(y) if (q & 1) != 0 else kernel_cos(y)
+    return -v if ((q + 1) & 2) != 0 else v
+
+
+@njit(cache=True, inline="always")
+def cos_turns(m):
+    """cos(2 pi m / 2^53) for an integer ``0 <= m < 2^53`` (uint64): the quarter turn and the
+    remainder are exact in integers, so only the polynomial rounds."""
+    i = np.int64(m)
+    q = (i + (np.int64(1) << 50)) >> 51          # the nearest quarter turn, 0..4
+    a = float(i - (q << 51)) * (_PIO2 / 2251799813685248.0)   # remainder in [-pi/4, pi/4]
+    # cos(q pi/2 + a) for q mod 4 = 0, 1, 2, 3: cos a, -sin a, -cos a, sin a (two selects,
+    # not a chain of branches: the loops over the runs vectorise)
+    v = kernel_sin(a) if (q & 1) != 0 else kernel_cos(a)
+    return -v if ((q + 1) & 2) != 0 else v
+
+
+@njit(cache=True, inline="always")
+def log_positive(x):
+    """log(x) for a positive normal ``x`` (fdlibm's e_log.c algorithm; one division)."""
+    ix = np.float64(x).view(np.uint64)
+    hx = np.int64(ix >> np.uint64(32)) + (0x3ff00000 - 0x3fe6a09e)
+    k = (hx >> 20) - 0x3ff
+    hx = (hx & 0x000fffff) + 0x3fe6a09e
+    f = np.uint64((np.uint64(hx) << np.uint64(32)) | (ix & np.uint64(0xffffffff))).view(
+        np.float64) - 1.0
+    hfsq = 0.5 * f * f
+    s = f / (2.0 + f)
+    z = s * s
+    w = z * z
+    r = z * (_LG1 + w * (_LG3 + w * (_LG5 + w * _LG7))) + w * (_LG2 + w * (_LG4 + w * _LG6))
+    dk = float(k)
+    return s * (hfsq + r) + dk * _LN2_LO - hfsq + f + dk * _LN2_HI
+
+
 # --- derived constants, computed once per call from the packed parameters -----------------------
 (C_R, C_INVL, C_KT, C_NP, C_PSIB, C_LX, C_JM, C_INVJM, C_BV, C_LG, C_KS, C_CS, C_LA, C_INVJG,
  C_JG, C_KE, C_BE, C_TF0, C_TS, C_INVVS, C_TH, C_MU, C_CBAR, C_DCL, C_FOURQ, C_TCOG, C_NCOG,
@@ -259,7 +358,7 @@ def _rhs_inline(x, mode, freeze, vd, vq, load, c, track):
     diq = (vq - c[C_R] * i_q - c[C_LX] * w_e * i_d - c[C_PSIB] * w_e) * c[C_INVL]
     t_cog = 0.0
     if c[C_TCOG] != 0.0:
-        t_cog = -c[C_TCOG] * math.sin(c[C_NCOG] * theta)
+        t_cog = -c[C_TCOG] * sin_reduced(c[C_NCOG] * theta)   # inlined: no libm call
     # Eq. 7: C_em = n_p Psi i_q = k_t i_q; d at the motor as in Eq. 16
     t_drive = c[C_KT] * i_q + t_cog + c[C_LOADM] * load
     compliant = c[C_COMPLIANT] != 0.0
@@ -1027,7 +1126,7 @@ def vehicle_load(beta, a_x, a_z, pitch_accel, offset_torque, p):
 @njit(cache=True, inline="always")
 def _vehicle_load(beta, a_x, a_z, pitch_accel, offset_torque, j_e, m_e, l_e):
     jg = j_e + m_e * l_e ** 2
-    return (-jg * pitch_accel - m_e * l_e * (a_z * math.cos(beta) + a_x * math.sin(beta))
+    return (-jg * pitch_accel - m_e * l_e * (a_z * cos_reduced(beta) + a_x * sin_reduced(beta))
             + offset_torque)
 
 

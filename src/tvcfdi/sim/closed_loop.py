@@ -107,8 +107,16 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
         law.acc_reset(ACC[b])
         chain.rng_seed(seeds[b, 0], seeds[b, 1], rng)
         RNG[b] = rng[0]
-    FILT = np.zeros((n_runs, N_MEASURED))
-    TRUTH = np.zeros((n_runs, N_MEASURED))
+    # the sensors' arrays with the runs innermost (chain.sense_rows vectorises over them):
+    # the figures (4, 6, b), the true values and the filter states (6, b), one sensor's samples
+    FIGURES = np.empty((4, N_MEASURED, n_runs))
+    for b in range(n_runs):
+        for s in range(N_MEASURED):
+            for j in range(4):
+                FIGURES[j, s, b] = sensors[b, s, j]
+    FILT = np.zeros((N_MEASURED, n_runs))
+    TRUTH = np.zeros((N_MEASURED, n_runs))
+    SAMPLE = np.zeros(n_runs)
     MEAS = np.zeros((n_runs, N_MEASURED))
     MEMORY = np.full((n_runs, n_max), np.nan)
     PREV = np.zeros(n_runs)   # the last resolver sample (speed from the angle)
@@ -155,28 +163,27 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
             due[s] = phase[s] == 0
             phase[s] = phase[s] + 1 if phase[s] + 1 < divisors[s] else 0
         for b in range(n_runs):
-            TRUTH[b, M_THETA] = X[b, layout.THETA_M]
-            TRUTH[b, M_OMEGA] = X[b, layout.OMEGA_M]
-            TRUTH[b, M_Y_A] = X[b, layout.X_NUT]   # plant.stroke: the nut position
-            TRUTH[b, M_I_Q] = X[b, layout.I_Q]
-            TRUTH[b, M_I_D] = X[b, layout.I_D]
-            TRUTH[b, M_F_E] = plant.compliance_force_row(X, C, b)
-            state = RNG[b]
-            for s in range(N_MEASURED):
-                if not due[s]:
-                    continue
-                value, FILT[b, s], state = chain.sense_scalar(
-                    TRUTH[b, s], sensors[b, s, chain.S_RESOLUTION], sensors[b, s, chain.S_NOISE],
-                    sensors[b, s, chain.S_ALPHA], sensors[b, s, chain.S_OFFSET], FILT[b, s],
-                    state)
+            TRUTH[M_THETA, b] = X[b, layout.THETA_M]
+            TRUTH[M_OMEGA, b] = X[b, layout.OMEGA_M]
+            TRUTH[M_Y_A, b] = X[b, layout.X_NUT]   # plant.stroke: the nut position
+            TRUTH[M_I_Q, b] = X[b, layout.I_Q]
+            TRUTH[M_I_D, b] = X[b, layout.I_D]
+            TRUTH[M_F_E, b] = plant.compliance_force_row(X, C, b)
+        # sensor by sensor, each over all runs (a run's random draws keep their order: its
+        # sensors in turn, each sample's noise and then its faults' draws)
+        for s in range(N_MEASURED):
+            if not due[s]:
+                continue
+            chain.sense_rows(s, TRUTH, FILT, FIGURES, RNG, SAMPLE)
+            for b in range(n_runs):
+                value = SAMPLE[b]
                 if s == M_OMEGA and speed_from_angle:
                     value = (MEAS[b, M_THETA] - PREV[b]) / (speed_div * dt) if k else 0.0
                     PREV[b] = MEAS[b, M_THETA]
                 if FAULTED[b, s]:
-                    value, state = chain.faults_scalar(s, value, k, dt, faults, b, n_faults[b],
-                                                       MEMORY, state)
+                    value, RNG[b] = chain.faults_scalar(s, value, k, dt, faults, b, n_faults[b],
+                                                        MEMORY, RNG[b])
                 MEAS[b, s] = value
-            RNG[b] = state
         # 2. command shaping and the ACC
         row = min(k // n_command, n_cmd - 1)
         beta_cmd = scenario[row, 0]
@@ -233,12 +240,12 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
             for b in range(n_runs):
                 true_out[b, i, 0] = X[b, layout.BETA]
                 true_out[b, i, 1] = X[b, layout.BETA_DOT]
-                true_out[b, i, 2] = TRUTH[b, M_THETA]
-                true_out[b, i, 3] = TRUTH[b, M_OMEGA]
-                true_out[b, i, 4] = TRUTH[b, M_I_D]
-                true_out[b, i, 5] = TRUTH[b, M_I_Q]
-                true_out[b, i, 6] = TRUTH[b, M_Y_A]
-                true_out[b, i, 7] = TRUTH[b, M_F_E]
+                true_out[b, i, 2] = TRUTH[M_THETA, b]
+                true_out[b, i, 3] = TRUTH[M_OMEGA, b]
+                true_out[b, i, 4] = TRUTH[M_I_D, b]
+                true_out[b, i, 5] = TRUTH[M_I_Q, b]
+                true_out[b, i, 6] = TRUTH[M_Y_A, b]
+                true_out[b, i, 7] = TRUTH[M_F_E, b]
                 for s in range(N_MEASURED):
                     meas_out[b, i, s] = MEAS[b, s]
                 cmd_out[b, i, 0] = beta_cmd

@@ -15,6 +15,8 @@ import math
 import numpy as np
 from numba import njit
 
+from tvcfdi.plant.kernels import cos_turns, log_positive
+
 # column layout of a sensor row: see tvcfdi.sim.sensors.pack_sensors
 S_RESOLUTION, S_NOISE, S_ALPHA, S_OFFSET = 0, 1, 2, 3
 # column layout of a fault row: see tvcfdi.sim.faults.pack_faults
@@ -49,10 +51,16 @@ def next_uniform(state: np.uint64) -> tuple[np.uint64, float]:
 
 @njit(cache=True, inline="always")
 def next_normal(state: np.uint64) -> tuple[np.uint64, float]:
-    """``(new state, standard normal)``: :func:`rng_normal` on a scalar state."""
+    """``(new state, standard normal)``: :func:`rng_normal` on a scalar state.
+
+    Box-Muller, ``sqrt(-2 log(1 - u1)) cos(2 pi u2)``, with the logarithm and the cosine of
+    :mod:`tvcfdi.plant.kernels` (plain arithmetic, within 1 ulp of libm's; the cosine's
+    argument reduced exactly from the 53 random bits of ``u2``): no libm call, so that the
+    loop over the runs in :func:`sense_rows` vectorises, with the same bits as here."""
     state, u1 = next_uniform(state)
-    state, u2 = next_uniform(state)
-    return state, math.sqrt(-2.0 * math.log(1.0 - u1)) * math.cos(2.0 * math.pi * u2)
+    state = state + _GOLDEN
+    bits = _mix(state) >> np.uint64(11)
+    return state, math.sqrt(-2.0 * log_positive(1.0 - u1)) * cos_turns(bits)
 
 
 @njit(cache=True)
@@ -83,6 +91,31 @@ def sense_scalar(true_value: float, resolution: float, noise: float, alpha: floa
     if resolution > 0.0:
         value = resolution * math.floor(value / resolution + 0.5)
     return value, filtered, state
+
+
+@njit(cache=True, error_model="numpy")
+def sense_rows(s: int, truth: np.ndarray, filtered: np.ndarray, figures: np.ndarray,
+               states: np.ndarray, out: np.ndarray) -> None:
+    """:func:`sense_scalar` of sensor ``s`` for every run ``b`` of a batch: ``truth`` and
+    ``filtered`` ``(6, n)`` (``filtered[s]`` advances), ``figures (4, 6, n)`` (the sensor
+    rows' columns first), the runs' random states ``states (n,)`` (uint64, advanced where the
+    sensor is noisy) and the samples into ``out (n,)``. The same bits as :func:`sense_scalar`
+    run by run; written without branches (both sides computed, one selected) and with every
+    array contiguous over the runs, so that the loop vectorises."""
+    for b in range(out.size):
+        alpha = figures[S_ALPHA, s, b]
+        f = alpha * filtered[s, b] + (1.0 - alpha) * truth[s, b]
+        filtered[s, b] = f
+        value = f + figures[S_OFFSET, s, b]
+        noise = figures[S_NOISE, s, b]
+        state = states[b]
+        drawn, z = next_normal(state)
+        noisy = noise > 0.0
+        value = value + noise * z if noisy else value
+        states[b] = drawn if noisy else state
+        resolution = figures[S_RESOLUTION, s, b]
+        rounded = resolution * math.floor(value / resolution + 0.5)
+        out[b] = rounded if resolution > 0.0 else value
 
 
 @njit(cache=True)
