@@ -44,7 +44,7 @@ from tvcfdi.lti.nullspace import (
 from tvcfdi.lti.pencil import glnull, pencil_rank
 from tvcfdi.lti.ss import eval_ss, freq_point, glcf, minimal_part, minreal
 from tvcfdi.lti.threads import single_blas_thread
-from tvcfdi.lti.tolerance import TolerancePolicy
+from tvcfdi.lti.tolerance import TolerancePolicy, default_rtol
 
 from .errors import FDIInfeasibleError, FDINumericalError, FDISynthesisError
 from .model import FDIModel
@@ -397,12 +397,26 @@ def _polish(A, B, C, D, M0, N0, steps: int = 2):
     (the dense Kronecker form solved before was ``O((n_f r)^3)``). A correction larger than
     ``POLISH_MAX_CORRECTION`` relative (per block) would not be a polish (e.g. ``(A, C)`` not
     observable, or a filter pole on a plant mode, where the Sylvester equation is singular):
-    then the rows are returned unchanged.
+    then the rows are returned unchanged. Above ``DENSE_POLISH_MAX`` unknowns rows whose
+    equations already hold to the rounding level (``default_rtol`` of the problem size times
+    the size of their terms) are returned as they are (the reduced form costs
+    ``O(n_f^2 r_o n (n_f + n))``; at ``n = 80`` it was two thirds of ``efdisyn`` and changed
+    nothing).
     """
     if (A.shape[0] + D.shape[0]) * B.shape[1] <= DENSE_POLISH_MAX:
         return _polish_dense(A, B, C, D, M0, N0, steps)
     nc = system_pencil_states(M0, N0)
     if nc is None or not (np.any(B) or np.any(D)):
+        return B, D
+    # the reduced form costs O(n_f^2 r_o n (n_f + n)) (one Sylvester solve per unknown of B_o);
+    # rows already at the rounding level of the data (the staircase rows of the state-space
+    # route are) have nothing to polish
+    res = np.sqrt(np.linalg.norm(B @ M0 - A @ B @ N0) ** 2
+                  + np.linalg.norm(D @ M0 - C @ B @ N0) ** 2 + np.linalg.norm(D @ N0) ** 2)
+    size = max(M0.shape) + A.shape[0]
+    scale_ = (np.linalg.norm(np.vstack([B, D])) * np.linalg.norm(np.hstack([M0, N0]), 2)
+              * (1.0 + np.linalg.norm(A, 2) + np.linalg.norm(C, 2)))
+    if res <= default_rtol(size) * scale_:
         return B, D
     try:
         eq = annihilator_equations(A, C, M0, nc)

@@ -421,17 +421,18 @@ class SylvesterSolver:
         m = Y.shape[0]
         if self.na == 0 or self.np_ == 0:
             return np.zeros((m, self.na, self.np_))
-        Yt = self.U.conj().T @ Y @ self.V
-        X = np.zeros_like(Yt)
+        Yt = np.ascontiguousarray(np.transpose(self.U.conj().T @ Y @ self.V, (1, 0, 2)))
+        X = np.zeros_like(Yt)  # (na, m, np): row i of every solution, contiguous
         eye = np.eye(self.np_)
         for i in range(self.na - 1, -1, -1):
-            rhs = Yt[:, i, :]
-            if i + 1 < self.na:
-                rhs = rhs - np.einsum("k,mkj->mj", self.T1[i, i + 1:], X[:, i + 1:, :])
+            rhs = Yt[i]
+            if i + 1 < self.na:  # one matrix-vector product over the rows already solved
+                rhs = rhs - (self.T1[i, i + 1:] @ X[i + 1:].reshape(self.na - i - 1, -1)
+                             ).reshape(m, self.np_)
             # X_i (t_ii I - T2) = rhs  <=>  (t_ii I - T2)^T X_i^T = rhs^T (lower triangular)
-            X[:, i, :] = sla.solve_triangular((self.T1[i, i] * eye - self.T2).T, rhs.T,
-                                              lower=True).T
-        return (self.U @ X @ self.V.conj().T).real
+            X[i] = sla.solve_triangular((self.T1[i, i] * eye - self.T2).T, rhs.T,
+                                        lower=True).T
+        return (self.U @ np.transpose(X, (1, 0, 2)) @ self.V.conj().T).real
 
 
 def system_pencil_states(M0, N0) -> int | None:
