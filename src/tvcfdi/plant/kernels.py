@@ -18,7 +18,10 @@ Public kernels
     classical RK4 with the stick-slip events of docs/plant.md.
 ``step_batch_prepared(X, V_D, V_Q, LOAD, C, h, n_sub, W)``
     :func:`step_prepared` for a batch of runs, the RK4 stages over the runs innermost (same
-    bits; the closed-loop simulator's plant step).
+    bits).
+``step_batch_vector(X, V_D, V_Q, LOAD, C, CTF, h, n_sub, W, VF)``
+    the same with the rigid-nut sliding runs in vectorised stages (tiles of ``LANES`` runs;
+    same bits; the closed-loop simulator's plant step).
 ``step_tracked(x, v_d, v_q, load, p, h, n_sub, e)``
     the same, and adds the energy of each flow over the interval to ``e`` (``N_ENERGY``
     entries, joules, order of :data:`tvcfdi.plant.layout.ENERGY_NAMES`).
@@ -200,6 +203,26 @@ def cos_turns(m):
     # not a chain of branches: the loops over the runs vectorise)
     v = kernel_sin(a) if (q & 1) != 0 else kernel_cos(a)
     return -v if ((q + 1) & 2) != 0 else v
+
+
+_P1, _P2 = 1.66666666666666019037e-01, -2.77777777770155933842e-03
+_P3, _P4 = 6.61375632143793436117e-05, -1.65339022054652515390e-06
+_P5 = 4.13813679705723846039e-08
+_INVLN2 = 1.44269504088896338700e+00
+
+
+@njit(cache=True, inline="always")
+def exp_stribeck(x):
+    """exp(x) for ``-STRIBECK_CUTOFF <= x <= 0`` (fdlibm's e_exp.c algorithm; one division;
+    the scale 2^k built from its bits: no subnormal in this range)."""
+    k = math.floor(x * _INVLN2 + 0.5)
+    hi = x - k * _LN2_HI
+    lo = k * _LN2_LO
+    r = hi - lo
+    rr = r * r
+    c = r - rr * (_P1 + rr * (_P2 + rr * (_P3 + rr * (_P4 + rr * _P5))))
+    y = 1.0 - ((lo - (r * c) / (2.0 - c)) - hi)
+    return y * np.uint64(np.uint64(k + 1023) << np.uint64(52)).view(np.float64)
 
 
 @njit(cache=True, inline="always")
@@ -410,7 +433,7 @@ def _rhs_inline(x, mode, freeze, vd, vq, load, c, track):
         if c[C_TS] != 0.0:
             v = lg * omega * c[C_INVVS]
             if v * v < STRIBECK_CUTOFF:
-                t_str = c[C_TS] * math.exp(-v * v)
+                t_str = c[C_TS] * exp_stribeck(-v * v)
         base = c[C_TF0] + t_str
         a0 = t_drive - s * (base + c[C_TH]) - c[C_BV] * omega
         s2 = s * s if c[C_FOURQ] != 0.0 else 1.0
@@ -445,7 +468,7 @@ def _rhs_inline(x, mode, freeze, vd, vq, load, c, track):
         if c[C_TS] != 0.0:
             v = lg * max(d * omega, 0.0) * c[C_INVVS]
             if v * v < STRIBECK_CUTOFF:
-                t_str = c[C_TS] * math.exp(-v * v)
+                t_str = c[C_TS] * exp_stribeck(-v * v)
         base = c[C_TF0] + t_str
         a0 = t_drive - d * (base + c[C_TH]) - c[C_BV] * omega
         a1 = lg + c[C_DCL]
@@ -891,6 +914,262 @@ def step_batch_prepared(X, V_D, V_Q, LOAD, C, h, n_sub, W):
                 _put8(X, b, 0, xn)
                 continue
             w2, w3, w4 = W[b, BW_W2], W[b, BW_W3], y4[3]
+            if _stages_ok(d, w2, w3, w4) and d * xn[3] > 0.0:
+                _put8(X, b, 0, xn)
+                X[b, SLIP] = d
+            else:
+                xe, mode, _ = _events(xs, W[b, BW_VD], W[b, BW_VQ], LOAD[b], C[b], h, False,
+                                      True, xn, _zero9(), w2, w3, w4)
+                _put8(X, b, 0, xe)
+                X[b, SLIP] = mode
+
+
+# --- the vectorised batch step ----------------------------------------------------------------
+# step_batch_vector keeps the runs in tiles of LANES: a flat scratch VF whose entry (tile t, row
+# r, lane l) is VF[(t VROWS + r) LANES + l], and the constants CTF likewise (N_DERIVED rows).
+# The rows of a tile lie a constant distance apart, so LLVM proves the stage loops' reads and
+# writes independent and vectorises them over the lanes (with the runs' rows a run-time
+# distance apart it needs more overlap checks at run time than it allows, and gives up).
+# Rows: the state at the step's start, each stage's slopes and the next stage's state, the
+# fourth slopes, the end state, then the direction, the limited voltages and the load.
+LANES = 16
+R_X0, R_S1, R_S2, R_S3, R_S4, R_XN, R_U = 0, 8, 24, 40, 56, 64, 72
+VU_D, VU_VD, VU_VQ, VU_LOAD = range(4)
+VROWS = 76
+_PATH_VECTOR = 3.0
+
+
+def vector_tiles(n):
+    """The number of tiles of ``n`` runs (sizes: ``VF`` has ``tiles * VROWS * LANES`` entries,
+    ``CTF`` ``tiles * N_DERIVED * LANES``)."""
+    return -(-n // LANES)
+
+
+@njit(cache=True, inline="always")
+def _stage_rigid(VF, CTF, n_tiles, yrow, orow, a):
+    """One RK4 stage of every run on the rigid-nut sliding path (Karnopp sliding in the
+    direction of row ``R_U + VU_D``, no backlash, set-valued friction): the slopes at the state
+    in rows ``yrow .. yrow + 7`` into rows ``orow .. orow + 7``, and ``x0 + a k`` into the 8
+    rows after them. The arithmetic of :func:`_rhs_inline` on that path, operation for
+    operation (the same bits), without branches (both sides computed, one selected; the
+    cogging sine and the Stribeck exponential the inlined polynomials above), so that the loop
+    over the lanes vectorises. A cogging argument beyond ``SIN_REDUCTION_LIMIT`` gives a wrong
+    sine here: the caller redoes such a run with the scalar code (:func:`_vector_ok`).
+    Inlined with constant rows (that is what lets LLVM see the rows' distances)."""
+    for t in range(n_tiles):
+        for lane in range(LANES):
+            v0 = t * (VROWS * LANES) + lane
+            c0 = t * (N_DERIVED * LANES) + lane
+            beta = VF[v0 + (yrow + 0) * LANES]
+            beta_dot = VF[v0 + (yrow + 1) * LANES]
+            theta = VF[v0 + (yrow + 2) * LANES]
+            omega = VF[v0 + (yrow + 3) * LANES]
+            i_d = VF[v0 + (yrow + 4) * LANES]
+            i_q = VF[v0 + (yrow + 5) * LANES]
+            vd = VF[v0 + (R_U + VU_VD) * LANES]
+            vq = VF[v0 + (R_U + VU_VQ) * LANES]
+            load = VF[v0 + (R_U + VU_LOAD) * LANES]
+            mode = VF[v0 + (R_U + VU_D) * LANES]
+            lg = CTF[c0 + C_LG * LANES]
+            la = CTF[c0 + C_LA * LANES]
+            w_e = CTF[c0 + C_NP * LANES] * omega
+            r_m = CTF[c0 + C_R * LANES]
+            l_x = CTF[c0 + C_LX * LANES]
+            inv_l = CTF[c0 + C_INVL * LANES]
+            did = (vd - r_m * i_d + l_x * w_e * i_q) * inv_l
+            diq = (vq - r_m * i_q - l_x * w_e * i_d - CTF[c0 + C_PSIB * LANES] * w_e) * inv_l
+            tcog = CTF[c0 + C_TCOG * LANES]
+            arg = CTF[c0 + C_NCOG * LANES] * theta
+            n = math.floor(arg * _INVPIO2 + 0.5)
+            y = (arg - n * _PIO2_1) - n * _PIO2_1T
+            v = kernel_cos(y) if (n & 1) != 0 else kernel_sin(y)
+            sine = -v if (n & 2) != 0 else v
+            t_cog = -tcog * sine if tcog != 0.0 else 0.0
+            t_drive = CTF[c0 + C_KT * LANES] * i_q + t_cog + CTF[c0 + C_LOADM * LANES] * load
+            d_s = lg * theta - la * beta
+            dd_s = lg * omega - la * beta_dot
+            f_e = CTF[c0 + C_KS * LANES] * d_s + CTF[c0 + C_CS * LANES] * dd_s
+            k_e = CTF[c0 + C_KE * LANES]
+            b_e = CTF[c0 + C_BE * LANES]
+            dbeta_dot = (la * f_e - k_e * beta - b_e * beta_dot
+                         + CTF[c0 + C_LOADN * LANES] * load) * CTF[c0 + C_INVJG * LANES]
+            d = 1.0 if mode >= 0.0 else -1.0
+            ts = CTF[c0 + C_TS * LANES]
+            sv = lg * max(d * omega, 0.0) * CTF[c0 + C_INVVS * LANES]
+            vv = sv * sv
+            e = exp_stribeck(max(-sv * sv, -STRIBECK_CUTOFF))
+            t_str = ts * e if (ts != 0.0 and vv < STRIBECK_CUTOFF) else 0.0
+            base = CTF[c0 + C_TF0 * LANES] + t_str
+            a0 = t_drive - d * (base + CTF[c0 + C_TH * LANES]) - CTF[c0 + C_BV * LANES] * omega
+            a1 = lg + CTF[c0 + C_DCL * LANES]
+            b1 = d * (CTF[c0 + C_CBAR * LANES] + CTF[c0 + C_MU * LANES])
+            rrod = CTF[c0 + C_RROD * LANES]
+            q = f_e + rrod * a0
+            sig = 1.0 if q >= 0.0 else -1.0
+            f = q / (1.0 + rrod * (a1 + b1 * sig))
+            t_loss = d * CTF[c0 + C_CBAR * LANES] * abs(f) + CTF[c0 + C_DCL * LANES] * f
+            t_screw = lg * f + t_loss
+            mu = CTF[c0 + C_MU * LANES]
+            domega = (a0 - t_screw - d * mu * abs(f)) * CTF[c0 + C_INVJM * LANES]
+            VF[v0 + (orow + 0) * LANES] = beta_dot
+            VF[v0 + (orow + 1) * LANES] = dbeta_dot
+            VF[v0 + (orow + 2) * LANES] = omega
+            VF[v0 + (orow + 3) * LANES] = domega
+            VF[v0 + (orow + 4) * LANES] = did
+            VF[v0 + (orow + 5) * LANES] = diq
+            VF[v0 + (orow + 6) * LANES] = lg * omega
+            VF[v0 + (orow + 7) * LANES] = lg * domega
+            VF[v0 + (orow + 8) * LANES] = VF[v0 + (R_X0 + 0) * LANES] + a * beta_dot
+            VF[v0 + (orow + 9) * LANES] = VF[v0 + (R_X0 + 1) * LANES] + a * dbeta_dot
+            VF[v0 + (orow + 10) * LANES] = VF[v0 + (R_X0 + 2) * LANES] + a * omega
+            VF[v0 + (orow + 11) * LANES] = VF[v0 + (R_X0 + 3) * LANES] + a * domega
+            VF[v0 + (orow + 12) * LANES] = VF[v0 + (R_X0 + 4) * LANES] + a * did
+            VF[v0 + (orow + 13) * LANES] = VF[v0 + (R_X0 + 5) * LANES] + a * diq
+            VF[v0 + (orow + 14) * LANES] = VF[v0 + (R_X0 + 6) * LANES] + a * (lg * omega)
+            VF[v0 + (orow + 15) * LANES] = VF[v0 + (R_X0 + 7) * LANES] + a * (lg * domega)
+
+
+@njit(cache=True, inline="always")
+def _vector_ok(VF, CTF, b):
+    """Whether run ``b``'s stages had every cogging argument within the sine's reduction."""
+    v0 = (b // LANES) * (VROWS * LANES) + b % LANES
+    c0 = (b // LANES) * (N_DERIVED * LANES) + b % LANES
+    if CTF[c0 + C_TCOG * LANES] == 0.0:
+        return True
+    n = CTF[c0 + C_NCOG * LANES]
+    return (abs(n * VF[v0 + (R_X0 + 2) * LANES]) <= SIN_REDUCTION_LIMIT
+            and abs(n * VF[v0 + (R_S1 + 10) * LANES]) <= SIN_REDUCTION_LIMIT
+            and abs(n * VF[v0 + (R_S2 + 10) * LANES]) <= SIN_REDUCTION_LIMIT
+            and abs(n * VF[v0 + (R_S3 + 10) * LANES]) <= SIN_REDUCTION_LIMIT)
+
+
+@njit(cache=True, inline="always")
+def _tile_col8(VF, b, row):
+    v0 = (b // LANES) * (VROWS * LANES) + b % LANES + row * LANES
+    return (VF[v0], VF[v0 + LANES], VF[v0 + 2 * LANES], VF[v0 + 3 * LANES],
+            VF[v0 + 4 * LANES], VF[v0 + 5 * LANES], VF[v0 + 6 * LANES], VF[v0 + 7 * LANES])
+
+
+@njit(cache=True)
+def transpose_constants(C, CTF):
+    """``CTF``: the constants ``C (n, N_DERIVED)`` in tiles of LANES runs (for
+    :func:`step_batch_vector`; the lanes past the last run zero)."""
+    CTF[:] = 0.0
+    for b in range(C.shape[0]):
+        c0 = (b // LANES) * (N_DERIVED * LANES) + b % LANES
+        for j in range(N_DERIVED):
+            CTF[c0 + j * LANES] = C[b, j]
+
+
+@njit(cache=True, error_model="numpy")
+def step_batch_vector(X, V_D, V_Q, LOAD, C, CTF, h, n_sub, W, VF):
+    """:func:`step_batch_prepared` with the rigid-nut sliding runs (the common case of the
+    default plant) integrated by vectorised stages: ``CTF`` from :func:`transpose_constants`,
+    the scratch ``VF`` (``vector_tiles(n) * VROWS * LANES``). The same bits as
+    :func:`step_prepared` run by run (where that raises no ZeroDivisionError: this is
+    compiled with numpy's error model, which the vectorised division needs); the other runs,
+    and the steps with a stick-slip event, take the code of :func:`step_batch_prepared`.
+    """
+    n = X.shape[0]
+    n_tiles = -(-n // LANES)
+    h2 = 0.5 * h
+    h6 = h / 6.0
+    for b in range(n):
+        vd, vq = _limit(V_D[b], V_Q[b], C[b, C_VLIM])
+        W[b, BW_VD] = vd
+        W[b, BW_VQ] = vq
+        v0 = (b // LANES) * (VROWS * LANES) + b % LANES
+        VF[v0 + (R_U + VU_VD) * LANES] = vd
+        VF[v0 + (R_U + VU_VQ) * LANES] = vq
+        VF[v0 + (R_U + VU_LOAD) * LANES] = LOAD[b]
+    for _ in range(n_sub):
+        any_vector = False
+        for b in range(n):
+            if C[b, C_SETVAL] == 0.0 or C[b, C_SMOOTH] != 0.0:
+                W[b, BW_PATH] = _PATH_SMOOTH
+                W[b, BW_D] = 1.0
+            elif X[b, 3] != 0.0:
+                vector = C[b, C_COMPLIANT] == 0.0
+                W[b, BW_PATH] = _PATH_VECTOR if vector else _PATH_SLIDING
+                W[b, BW_D] = 1.0 if X[b, 3] > 0.0 else -1.0
+                any_vector = any_vector or vector
+            else:
+                W[b, BW_PATH] = _PATH_EVENTS
+            v0 = (b // LANES) * (VROWS * LANES) + b % LANES
+            VF[v0 + (R_U + VU_D) * LANES] = (W[b, BW_D] if W[b, BW_PATH] != _PATH_EVENTS
+                                             else 1.0)
+            for i in range(8):
+                VF[v0 + (R_X0 + i) * LANES] = X[b, i]
+        if any_vector:
+            _stage_rigid(VF, CTF, n_tiles, R_X0, R_S1, h2)
+            _stage_rigid(VF, CTF, n_tiles, R_S1 + 8, R_S2, h2)
+            _stage_rigid(VF, CTF, n_tiles, R_S2 + 8, R_S3, h)
+            _stage_rigid(VF, CTF, n_tiles, R_S3 + 8, R_S4, 0.0)   # rows R_S4 + 8..: R_XN
+            for t in range(n_tiles):
+                for i in range(8):
+                    for lane in range(LANES):
+                        v0 = t * (VROWS * LANES) + lane
+                        VF[v0 + (R_XN + i) * LANES] = VF[v0 + (R_X0 + i) * LANES] + h6 * (
+                            VF[v0 + (R_S1 + i) * LANES] + 2.0 * (
+                                VF[v0 + (R_S2 + i) * LANES] + VF[v0 + (R_S3 + i) * LANES])
+                            + VF[v0 + (R_S4 + i) * LANES])
+        for b in range(n):  # stage 1 of the other sliding and smooth runs
+            path = W[b, BW_PATH]
+            if path == _PATH_EVENTS or path == _PATH_VECTOR:
+                continue
+            xs = _row8(X, b, 0)
+            k1, _, _, _, _, _ = _rhs_inline(xs, W[b, BW_D], False, W[b, BW_VD], W[b, BW_VQ],
+                                            LOAD[b], _constants(C, b), False)
+            _put8(W, b, BW_X, xs)
+            _put8(W, b, BW_K1, k1)
+            _put8(W, b, BW_Y, _axpy(xs, h2, k1))
+        for b in range(n):  # stage 2
+            path = W[b, BW_PATH]
+            if path == _PATH_EVENTS or path == _PATH_VECTOR:
+                continue
+            y2 = _row8(W, b, BW_Y)
+            k2, _, _, _, _, _ = _rhs_inline(y2, W[b, BW_D], False, W[b, BW_VD], W[b, BW_VQ],
+                                            LOAD[b], _constants(C, b), False)
+            W[b, BW_W2] = y2[3]
+            _put8(W, b, BW_K2, k2)
+            _put8(W, b, BW_Y, _axpy(_row8(W, b, BW_X), h2, k2))
+        for b in range(n):  # stage 3
+            path = W[b, BW_PATH]
+            if path == _PATH_EVENTS or path == _PATH_VECTOR:
+                continue
+            y3 = _row8(W, b, BW_Y)
+            k3, _, _, _, _, _ = _rhs_inline(y3, W[b, BW_D], False, W[b, BW_VD], W[b, BW_VQ],
+                                            LOAD[b], _constants(C, b), False)
+            W[b, BW_W3] = y3[3]
+            _put8(W, b, BW_K3, k3)
+            _put8(W, b, BW_Y, _axpy(_row8(W, b, BW_X), h, k3))
+        for b in range(n):  # stage 4, the step's end, and the events
+            path = W[b, BW_PATH]
+            if path == _PATH_EVENTS or (path == _PATH_VECTOR and not _vector_ok(VF, CTF, b)):
+                xn, mode, _ = _substep(_row8(X, b, 0), X[b, SLIP], W[b, BW_VD], W[b, BW_VQ],
+                                       LOAD[b], C[b], h, False)
+                _put8(X, b, 0, xn)
+                X[b, SLIP] = mode
+                continue
+            d = W[b, BW_D]
+            if path == _PATH_VECTOR:
+                xs = _tile_col8(VF, b, R_X0)
+                xn = _tile_col8(VF, b, R_XN)
+                v0 = (b // LANES) * (VROWS * LANES) + b % LANES
+                w2 = VF[v0 + (R_S1 + 11) * LANES]
+                w3 = VF[v0 + (R_S2 + 11) * LANES]
+                w4 = VF[v0 + (R_S3 + 11) * LANES]
+            else:
+                y4 = _row8(W, b, BW_Y)
+                k4, _, _, _, _, _ = _rhs_inline(y4, d, False, W[b, BW_VD], W[b, BW_VQ],
+                                                LOAD[b], _constants(C, b), False)
+                xs = _row8(W, b, BW_X)
+                xn = _combine8(xs, h6, _row8(W, b, BW_K1), _row8(W, b, BW_K2),
+                               _row8(W, b, BW_K3), k4)
+                if path == _PATH_SMOOTH:
+                    _put8(X, b, 0, xn)
+                    continue
+                w2, w3, w4 = W[b, BW_W2], W[b, BW_W3], y4[3]
             if _stages_ok(d, w2, w3, w4) and d * xn[3] > 0.0:
                 _put8(X, b, 0, xn)
                 X[b, SLIP] = d

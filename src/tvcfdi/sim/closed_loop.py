@@ -126,6 +126,10 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
     LOAD = np.zeros(n_runs)
     STROKE = np.zeros(n_runs)
     W = np.zeros((n_runs, plant.BATCH_WORK))
+    n_tiles = -(-n_runs // plant.LANES)   # plant.vector_tiles
+    CTF = np.zeros(n_tiles * plant.N_DERIVED * plant.LANES)
+    plant.transpose_constants(C, CTF)
+    VF = np.zeros(n_tiles * plant.VROWS * plant.LANES)
     XF = np.zeros((n_runs, n_x))
     Z = np.zeros((n_runs, n_z))
     R = np.zeros((n_runs, n_r))
@@ -257,7 +261,7 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
                     r_out[b, i, j] = R[b, j]
                     alarm_out[b, i, j] = ALARMS[b, j]
                 iso_out[b, i] = ISO[b]
-        plant.step_batch_prepared(X, AD, AQ, LOAD, C, h, n_sub, W)
+        plant.step_batch_vector(X, AD, AQ, LOAD, C, CTF, h, n_sub, W, VF)
         if delay:
             for b in range(n_runs):
                 AD[b], AQ[b] = VOLTS[b, 0], VOLTS[b, 1]
