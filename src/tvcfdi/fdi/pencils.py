@@ -289,6 +289,19 @@ class DecouplingPencil:
         """``g_j(lam)`` for all (unit) fault columns, as a (rows of w) x mf matrix."""
         return _g_eval(self.A_uc, self.H, self.Fc, self.Fuc, lam)
 
+    def fault_gains_at(self, lam) -> np.ndarray:
+        """``||G_fj(lam)||`` of the equilibrated plant for every fault, with the unit fault
+        columns of :attr:`Fc` (the reference of the weak structure test)."""
+        pr = self.pr
+        Bf, Df = pr.B[:, pr.ifa], pr.D[:, pr.ifa]
+        nrm = np.linalg.norm(np.vstack([Bf, Df]), axis=0)
+        nrm[nrm == 0] = 1.0
+        if pr.n:
+            G = pr.C @ np.linalg.solve(lam * np.eye(pr.n) - pr.A, Bf.astype(complex)) + Df
+        else:
+            G = Df.astype(complex)
+        return np.linalg.norm(G / nrm, axis=0)
+
     def with_fault(self, j: int) -> DecouplingPencil:
         """Pencil that also decouples fault ``j`` (for the weak-detection dimension test)."""
         return decoupling_pencil(self.pr, self.dec + [self.pr.ifa[j]], self.nullspace, self.tol)

@@ -378,13 +378,18 @@ def best_strong_ratio(sol, P: DecouplingPencil, j, lam) -> float:
                for h in candidates(fault_blocks(V, Sv, [j]), sol.dim, 1))
 
 
-def select_combination(sol, P: DecouplingPencil, det_f, lams, rdim, fd_gain_tol, first=False):
+def select_combination(sol, P: DecouplingPencil, det_f, lams, rdim, fd_gain_tol, first=False,
+                       weak_structure=False):
     """Choose ``h`` (rdim x q) on the solution space; None if no trial passes.
 
     Feasibility has been established by :func:`detect_flags`; here a
     combination is accepted when it is not degenerate relative to the
     solution space itself and, at each frequency, ``|R_fj(lam)| >=
-    fd_gain_tol ||Rref_fj||_inf`` (see :func:`solution_values`, :func:`_combo_ok`).
+    fd_gain_tol ||Rref_fj||_inf`` (see :func:`solution_values`, :func:`_combo_ok`). With
+    ``weak_structure`` (the synthesis) a candidate must also pass the weak-structure test of the
+    returned filter (:func:`_weak_structure`), so that the first candidate that the final check
+    would reject is not the one built; the analysis functions leave it off (their verdicts are
+    those of the rank tests and the gain threshold, as the reference's).
 
     Examples
     --------
@@ -403,10 +408,11 @@ def select_combination(sol, P: DecouplingPencil, det_f, lams, rdim, fd_gain_tol,
     if q < rdim:
         return None
     V, Sv, ref = solution_values(sol, P, lams)
+    weak_ratio = _weak_structure(sol, P, V) if weak_structure else None
     best, best_score = None, -1.0
     for h in candidates(fault_blocks(V, Sv, det_f), q, rdim):
         score = _combo_ok(h, V, Sv, peak_fn(ref, h, P), det_f, fd_gain_tol)
-        if score is None:
+        if score is None or (weak_ratio is not None and not weak_ratio(h, det_f)):
             continue
         if rdim > 1 and _rational_rank(lambda lam, h=h: h @ _n_eval(sol, lam), P) < rdim:
             continue
@@ -415,6 +421,38 @@ def select_combination(sol, P: DecouplingPencil, det_f, lams, rdim, fd_gain_tol,
             if first:
                 break
     return best
+
+
+def _weak_structure(sol, P: DecouplingPencil, V):
+    """The weak-structure test of the returned filter (:func:`tvcfdi.fdi.fditspec` on a
+    synthesis result), on a combination ``h`` before any filter is built.
+
+    Entry ``(i, j)`` of the structure is nonzero when at one of the plant test points
+    ``|R_ij(lam)| > fd_tol ||Q_i(lam)|| ||G_fj(lam)||`` (equilibrated coordinates, a ratio that
+    neither the denominator of the row nor the scale of the fault column changes), so it is
+    evaluated on the pole-free numerators: ``|h n(lam) g_j(lam)| / (||h n(lam) Tq||
+    ||G_fj(lam)||)`` with the unit fault columns of the pencil. A combination whose response to a
+    requested fault is a fraction of the solution space's own (:data:`MIN_RELATIVE_RESPONSE`)
+    can still be below ``fd_tol`` of the filter's gain when the whole space sees that fault only
+    at that level (CS1_1, row ``[1 0 0 1 1 1 1 1]`` strong at DC: the final check rejected the
+    filter built from the first candidate); such a combination is not taken.
+    """
+    fd_tol = P.tol.fd_tol if P.tol is not None else TolerancePolicy().fd_tol
+    NQ = np.stack([_n_eval(sol, lam) @ P.Tq for lam in P.pts], axis=2)  # q x nq x pts
+    GF = np.stack([P.fault_gains_at(lam) for lam in P.pts], axis=1)  # mf x pts
+
+    def ok(h, det_f) -> bool:
+        qn = np.linalg.norm(np.einsum("rq,qak->rak", h, NQ), axis=1)  # rows x pts
+        for j in det_f:
+            rj = np.abs(np.einsum("rq,qk->rk", h, V[:, j, :]))
+            ref = qn * GF[j][None, :]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratio = np.where(ref > 0, rj / ref, 0.0)
+            if not (ratio > fd_tol).any():
+                return False
+        return True
+
+    return ok
 
 
 def select_full_basis(Aq, Bq, Cq, Dq, P: DecouplingPencil, det_f, lams, rdim, fd_gain_tol):

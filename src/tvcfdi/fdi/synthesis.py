@@ -151,6 +151,7 @@ def _design(
         cand = [e for e in cand if sum(d <= e for d in degs) >= rdim_]
         result = None
         seq = None
+        weak_only = None  # a degree whose solutions pass all but the weak structure test
         if rdim_ > 1:
             seq = sequential_rows(P, degs, rdim_, poles, sdeg, smarg, det_f, lams, tol, fd_gain_tol)
             if seq is not None:
@@ -173,10 +174,22 @@ def _design(
             weak, strong = detect_flags(P, pl, det_f, lams, tol, base_dim=sol.dim, space=sol)
             if not (weak.all() and strong.all()):
                 continue
-            res = select_combination(sol, P, det_f, lams, rdim_, fd_gain_tol)
+            res = select_combination(sol, P, det_f, lams, rdim_, fd_gain_tol,
+                                     weak_structure=True)
             if res is not None:
                 result = (eta, sol, res)
                 break
+            if weak_only is None and select_combination(sol, P, det_f, lams, rdim_,
+                                                         fd_gain_tol, first=True) is not None:
+                weak_only = eta
+        if result is None and seq is None and weak_only is not None:
+            raise FDINumericalError(
+                f"the solutions of degree {weak_only} detect every fault of "
+                f"{[fnames[j] for j in det_f]} by the rank tests and the gain threshold (as "
+                "fdichkspec/fdigenspec say), but every combination tried sees some of them below "
+                f"fd_tol = {fd_tol:g} of the filter's gain at all test points, so the returned "
+                "filter would fail its weak structure check; pass a smaller fd_tol",
+                faults=[fnames[j] for j in det_f])
         if seq is not None:
             AQ, Bw, CQ, Dw, h, wref = seq
             tcond = 1.0
