@@ -28,6 +28,7 @@ import numpy as np
 from tvcfdi.errors import InputError, Problem
 from tvcfdi.runtime.filterfile import (
     FORMAT_VERSION,
+    STRUCTURE_ZERO,
     DesignInfo,
     FilterBank,
     ResidualFilter,
@@ -61,9 +62,6 @@ CONTROL = "v_q"
 #: Designed banks reach 1e-14 (docs/fdi.md); the filters of another parameter set miss by O(1).
 DECOUPLING_RTOL = 1e-7
 
-#: A fault counts in a residual's model response when its gain exceeds this fraction of the
-#: row's largest fault gain (the same rule as the filter-file structure check).
-STRUCTURE_ZERO = 1e-9
 
 
 def design_info(params: ParameterSet, *, case: str | None = None, disturbance: str = "motor",
@@ -150,7 +148,8 @@ def model_problems(bank: FilterBank, params: ParameterSet) -> list[Problem]:
     * decoupling: ``|Q_y G_u + Q_u| <= DECOUPLING_RTOL (||Q_y|| ||G_u|| + |Q_u|)`` and
       ``|Q_y G_d| <= DECOUPLING_RTOL ||Q_y|| ||G_d||`` at every frequency (2-norms over the
       outputs);
-    * structure: the faults whose gain ``|Q_y G_f|`` exceeds ``STRUCTURE_ZERO`` of the row's
+    * structure: the faults whose gain ``|Q_y G_f|`` exceeds ``STRUCTURE_ZERO`` (the
+      generic filter-file structure rule, :mod:`tvcfdi.runtime.structure`) of the row's
       largest somewhere on the grid are the ones of its structure-matrix row.
 
     Examples
