@@ -29,14 +29,21 @@ as reference.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TypeAlias
 
 import numpy as np
+import numpy.typing as npt
 import scipy.linalg as sla
 
 from .tolerance import TolerancePolicy
 
+#: ``(M, N, U, V, i0, j0, blocks)`` of :func:`_staircase`.
+_Staircase: TypeAlias = tuple[
+    np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int, list[tuple[int, int]]
+]
 
-def _staircase(M: np.ndarray, N: np.ndarray, thr: float):
+
+def _staircase(M: np.ndarray, N: np.ndarray, thr: float) -> _Staircase:
     """Van Dooren staircase: extract the right + infinite structure of ``M - sN``.
 
     Returns ``(M, N, U, V, i0, j0, blocks)`` with ``U @ M0 @ V = M`` (same for
@@ -121,7 +128,9 @@ class RightPart:
     indices: list[int]
 
 
-def pencil_right_part(M, N, tol: TolerancePolicy | None = None) -> RightPart:
+def pencil_right_part(
+    M: npt.ArrayLike, N: npt.ArrayLike, tol: TolerancePolicy | None = None
+) -> RightPart:
     """Proper basis of the right nullspace of the pencil ``M - sN``.
 
     Parameters
@@ -147,7 +156,7 @@ def pencil_right_part(M, N, tol: TolerancePolicy | None = None) -> RightPart:
     M = np.atleast_2d(np.asarray(M, dtype=float))
     N = np.atleast_2d(np.asarray(N, dtype=float))
     r, c = M.shape
-    ref = np.linalg.norm(np.hstack([M, N]), 2) if M.size else 0.0
+    ref = float(np.linalg.norm(np.hstack([M, N]), 2)) if M.size else 0.0
     thr = tol.threshold(ref, max(r, c))
     # pass 1: right + infinite structure
     M1, N1, _, V1, i1, j1, _ = _staircase(M, N, thr)
@@ -208,7 +217,7 @@ class LeftNullspace:
         """Number of basis vectors."""
         return self.Dl.shape[0]
 
-    def standard(self):
+    def standard(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Return ``(A, B, C, D)`` with ``E`` absorbed (``El`` is invertible)."""
         if self.Al.shape[0] == 0:
             return self.Al, self.Bl, self.Cl, self.Dl
@@ -217,7 +226,14 @@ class LeftNullspace:
         return A, B, self.Cl, self.Dl
 
 
-def glnull(A, B, C, D, E=None, tol: TolerancePolicy | None = None) -> LeftNullspace:
+def glnull(
+    A: npt.ArrayLike,
+    B: npt.ArrayLike,
+    C: npt.ArrayLike,
+    D: npt.ArrayLike,
+    E: npt.ArrayLike | None = None,
+    tol: TolerancePolicy | None = None,
+) -> LeftNullspace:
     """Proper minimal left nullspace basis of ``G(s) = C (sE-A)^{-1} B + D``.
 
     Parameters
@@ -268,7 +284,14 @@ def glnull(A, B, C, D, E=None, tol: TolerancePolicy | None = None) -> LeftNullsp
     )
 
 
-def left_kronecker_indices(A, B, C, D, E=None, tol: TolerancePolicy | None = None) -> list[int]:
+def left_kronecker_indices(
+    A: npt.ArrayLike,
+    B: npt.ArrayLike,
+    C: npt.ArrayLike,
+    D: npt.ArrayLike,
+    E: npt.ArrayLike | None = None,
+    tol: TolerancePolicy | None = None,
+) -> list[int]:
     """Left Kronecker indices of the system pencil (own staircase).
 
     Examples
@@ -281,7 +304,15 @@ def left_kronecker_indices(A, B, C, D, E=None, tol: TolerancePolicy | None = Non
     return glnull(A, B, C, D, E, tol).degrees
 
 
-def pencil_rank(A, B, C, D, lam: complex, E=None, tol: TolerancePolicy | None = None) -> int:
+def pencil_rank(
+    A: npt.ArrayLike,
+    B: npt.ArrayLike,
+    C: npt.ArrayLike,
+    D: npt.ArrayLike,
+    lam: complex,
+    E: npt.ArrayLike | None = None,
+    tol: TolerancePolicy | None = None,
+) -> int:
     """Local rank of the system pencil ``[[A - lam E, B], [C, D]]`` at ``lam``.
 
     ``lam = inf`` is allowed and tests the rank of ``[[E, 0], [0, 0]]`` part
@@ -304,7 +335,7 @@ def pencil_rank(A, B, C, D, lam: complex, E=None, tol: TolerancePolicy | None = 
     E = np.eye(n) if E is None else np.asarray(E, dtype=float).reshape(n, n)
     S0 = np.block([[A, B], [C, D]])
     S1 = np.block([[E, np.zeros((n, m))], [np.zeros((p, n)), np.zeros((p, m))]])
-    ref = np.linalg.norm(np.hstack([S0, S1]), 2) if S0.size else 0.0
+    ref = float(np.linalg.norm(np.hstack([S0, S1]), 2)) if S0.size else 0.0
     if np.isinf(lam):
         mat = S1
     else:
@@ -315,7 +346,14 @@ def pencil_rank(A, B, C, D, lam: complex, E=None, tol: TolerancePolicy | None = 
     return int(np.sum(sv > tol.threshold(ref, max(mat.shape))))
 
 
-def normal_rank(A, B, C, D, E=None, tol: TolerancePolicy | None = None) -> int:
+def normal_rank(
+    A: npt.ArrayLike,
+    B: npt.ArrayLike,
+    C: npt.ArrayLike,
+    D: npt.ArrayLike,
+    E: npt.ArrayLike | None = None,
+    tol: TolerancePolicy | None = None,
+) -> int:
     """Normal rank of ``G(s)`` from the staircase: ``p - number of left indices``.
 
     Examples
