@@ -931,11 +931,12 @@ def step_batch_prepared(X, V_D, V_Q, LOAD, C, h, n_sub, W):
 # writes independent and vectorises them over the lanes (with the runs' rows a run-time
 # distance apart it needs more overlap checks at run time than it allows, and gives up).
 # Rows: the state at the step's start, each stage's slopes and the next stage's state, the
-# fourth slopes, the end state, then the direction, the limited voltages and the load.
+# fourth slopes, the end state, then the direction, the limited voltages, the load, and the
+# verdict on the step (R_OK: 2 kept, 1 a stick-slip event, 0 a cogging argument out of range).
 LANES = 16
-R_X0, R_S1, R_S2, R_S3, R_S4, R_XN, R_U = 0, 8, 24, 40, 56, 64, 72
+R_X0, R_S1, R_S2, R_S3, R_S4, R_XN, R_U, R_OK = 0, 8, 24, 40, 56, 64, 72, 76
 VU_D, VU_VD, VU_VQ, VU_LOAD = range(4)
-VROWS = 76
+VROWS = 77
 _PATH_VECTOR = 3.0
 
 
@@ -954,7 +955,7 @@ def _stage_rigid(VF, CTF, n_tiles, yrow, orow, a):
     operation (the same bits), without branches (both sides computed, one selected; the
     cogging sine and the Stribeck exponential the inlined polynomials above), so that the loop
     over the lanes vectorises. A cogging argument beyond ``SIN_REDUCTION_LIMIT`` gives a wrong
-    sine here: the caller redoes such a run with the scalar code (:func:`_vector_ok`).
+    sine here: the caller redoes such a run with the scalar code (the verdict ``R_OK``).
     Inlined with constant rows (that is what lets LLVM see the rows' distances)."""
     for t in range(n_tiles):
         for lane in range(LANES):
@@ -1030,20 +1031,6 @@ def _stage_rigid(VF, CTF, n_tiles, yrow, orow, a):
 
 
 @njit(cache=True, inline="always")
-def _vector_ok(VF, CTF, b):
-    """Whether run ``b``'s stages had every cogging argument within the sine's reduction."""
-    v0 = (b // LANES) * (VROWS * LANES) + b % LANES
-    c0 = (b // LANES) * (N_DERIVED * LANES) + b % LANES
-    if CTF[c0 + C_TCOG * LANES] == 0.0:
-        return True
-    n = CTF[c0 + C_NCOG * LANES]
-    return (abs(n * VF[v0 + (R_X0 + 2) * LANES]) <= SIN_REDUCTION_LIMIT
-            and abs(n * VF[v0 + (R_S1 + 10) * LANES]) <= SIN_REDUCTION_LIMIT
-            and abs(n * VF[v0 + (R_S2 + 10) * LANES]) <= SIN_REDUCTION_LIMIT
-            and abs(n * VF[v0 + (R_S3 + 10) * LANES]) <= SIN_REDUCTION_LIMIT)
-
-
-@njit(cache=True, inline="always")
 def _tile_col8(VF, b, row):
     v0 = (b // LANES) * (VROWS * LANES) + b % LANES + row * LANES
     return (VF[v0], VF[v0 + LANES], VF[v0 + 2 * LANES], VF[v0 + 3 * LANES],
@@ -1084,15 +1071,18 @@ def step_batch_vector(X, V_D, V_Q, LOAD, C, CTF, h, n_sub, W, VF):
         VF[v0 + (R_U + VU_LOAD) * LANES] = LOAD[b]
     for _ in range(n_sub):
         any_vector = False
+        any_scalar = False   # a run on the smooth path or sliding with backlash
         for b in range(n):
             if C[b, C_SETVAL] == 0.0 or C[b, C_SMOOTH] != 0.0:
                 W[b, BW_PATH] = _PATH_SMOOTH
                 W[b, BW_D] = 1.0
+                any_scalar = True
             elif X[b, 3] != 0.0:
                 vector = C[b, C_COMPLIANT] == 0.0
                 W[b, BW_PATH] = _PATH_VECTOR if vector else _PATH_SLIDING
                 W[b, BW_D] = 1.0 if X[b, 3] > 0.0 else -1.0
                 any_vector = any_vector or vector
+                any_scalar = any_scalar or not vector
             else:
                 W[b, BW_PATH] = _PATH_EVENTS
             v0 = (b // LANES) * (VROWS * LANES) + b % LANES
@@ -1113,7 +1103,30 @@ def step_batch_vector(X, V_D, V_Q, LOAD, C, CTF, h, n_sub, W, VF):
                             VF[v0 + (R_S1 + i) * LANES] + 2.0 * (
                                 VF[v0 + (R_S2 + i) * LANES] + VF[v0 + (R_S3 + i) * LANES])
                             + VF[v0 + (R_S4 + i) * LANES])
+            # the verdict, without branches: kept (no stage and not the end past zero speed),
+            # a stick-slip event, or a cogging argument beyond the sine's reduction
+            for t in range(n_tiles):
+                for lane in range(LANES):
+                    v0 = t * (VROWS * LANES) + lane
+                    c0 = t * (N_DERIVED * LANES) + lane
+                    d = VF[v0 + (R_U + VU_D) * LANES]
+                    nc = CTF[c0 + C_NCOG * LANES]
+                    in_range = ((CTF[c0 + C_TCOG * LANES] == 0.0)
+                                | ((abs(nc * VF[v0 + (R_X0 + 2) * LANES]) <= SIN_REDUCTION_LIMIT)
+                                   & (abs(nc * VF[v0 + (R_S1 + 10) * LANES])
+                                      <= SIN_REDUCTION_LIMIT)
+                                   & (abs(nc * VF[v0 + (R_S2 + 10) * LANES])
+                                      <= SIN_REDUCTION_LIMIT)
+                                   & (abs(nc * VF[v0 + (R_S3 + 10) * LANES])
+                                      <= SIN_REDUCTION_LIMIT)))
+                    kept = ((d * VF[v0 + (R_S1 + 11) * LANES] >= 0.0)
+                            & (d * VF[v0 + (R_S2 + 11) * LANES] >= 0.0)
+                            & (d * VF[v0 + (R_S3 + 11) * LANES] >= 0.0)
+                            & (d * VF[v0 + (R_XN + 3) * LANES] > 0.0))
+                    VF[v0 + R_OK * LANES] = (2.0 if kept else 1.0) if in_range else 0.0
         for b in range(n):  # stage 1 of the other sliding and smooth runs
+            if not any_scalar:
+                break
             path = W[b, BW_PATH]
             if path == _PATH_EVENTS or path == _PATH_VECTOR:
                 continue
@@ -1124,6 +1137,8 @@ def step_batch_vector(X, V_D, V_Q, LOAD, C, CTF, h, n_sub, W, VF):
             _put8(W, b, BW_K1, k1)
             _put8(W, b, BW_Y, _axpy(xs, h2, k1))
         for b in range(n):  # stage 2
+            if not any_scalar:
+                break
             path = W[b, BW_PATH]
             if path == _PATH_EVENTS or path == _PATH_VECTOR:
                 continue
@@ -1134,6 +1149,8 @@ def step_batch_vector(X, V_D, V_Q, LOAD, C, CTF, h, n_sub, W, VF):
             _put8(W, b, BW_K2, k2)
             _put8(W, b, BW_Y, _axpy(_row8(W, b, BW_X), h2, k2))
         for b in range(n):  # stage 3
+            if not any_scalar:
+                break
             path = W[b, BW_PATH]
             if path == _PATH_EVENTS or path == _PATH_VECTOR:
                 continue
@@ -1145,7 +1162,16 @@ def step_batch_vector(X, V_D, V_Q, LOAD, C, CTF, h, n_sub, W, VF):
             _put8(W, b, BW_Y, _axpy(_row8(W, b, BW_X), h, k3))
         for b in range(n):  # stage 4, the step's end, and the events
             path = W[b, BW_PATH]
-            if path == _PATH_EVENTS or (path == _PATH_VECTOR and not _vector_ok(VF, CTF, b)):
+            verdict = 2.0
+            v0 = (b // LANES) * (VROWS * LANES) + b % LANES
+            if path == _PATH_VECTOR:
+                verdict = VF[v0 + R_OK * LANES]
+                if verdict == 2.0:
+                    for i in range(8):
+                        X[b, i] = VF[v0 + (R_XN + i) * LANES]
+                    X[b, SLIP] = W[b, BW_D]
+                    continue
+            if path == _PATH_EVENTS or verdict == 0.0:
                 xn, mode, _ = _substep(_row8(X, b, 0), X[b, SLIP], W[b, BW_VD], W[b, BW_VQ],
                                        LOAD[b], C[b], h, False)
                 _put8(X, b, 0, xn)
@@ -1155,7 +1181,6 @@ def step_batch_vector(X, V_D, V_Q, LOAD, C, CTF, h, n_sub, W, VF):
             if path == _PATH_VECTOR:
                 xs = _tile_col8(VF, b, R_X0)
                 xn = _tile_col8(VF, b, R_XN)
-                v0 = (b // LANES) * (VROWS * LANES) + b % LANES
                 w2 = VF[v0 + (R_S1 + 11) * LANES]
                 w3 = VF[v0 + (R_S2 + 11) * LANES]
                 w4 = VF[v0 + (R_S3 + 11) * LANES]
