@@ -9,16 +9,27 @@ placement through :func:`control.place_varga`).
 from __future__ import annotations
 
 import warnings
+from collections.abc import Iterable
+from typing import TypeAlias
 
 import control as ct
 import numpy as np
+import numpy.typing as npt
 import scipy.linalg as sla
 import slycot
 
 from .tolerance import EPS, TolerancePolicy
 
+#: A python-control system, as the conversions accept it.
+System: TypeAlias = "ct.StateSpace | ct.TransferFunction"
+#: A sampling time as python-control keeps it: 0 (or None, False) in continuous time, a
+#: period or True in discrete time.
+TimeStep: TypeAlias = "float | bool | None"
+#: ``(A, B, C, D)`` of a standard state-space realisation.
+Realization: TypeAlias = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
-def as_ss(sys) -> ct.StateSpace:
+
+def as_ss(sys: System) -> ct.StateSpace:
     """Return ``sys`` as a :class:`control.StateSpace`.
 
     A :class:`control.TransferFunction` is converted to a *minimal*
@@ -40,7 +51,9 @@ def as_ss(sys) -> ct.StateSpace:
     raise TypeError(f"expected control.StateSpace or TransferFunction, got {type(sys).__name__}")
 
 
-def minreal(A, B, C, D, tol: float = 0.0):
+def minreal(
+    A: npt.ArrayLike, B: npt.ArrayLike, C: npt.ArrayLike, D: npt.ArrayLike, tol: float = 0.0
+) -> Realization:
     """Minimal realisation with slycot ``tb01pd`` (balancing on).
 
     Parameters
@@ -80,7 +93,9 @@ def minreal(A, B, C, D, tol: float = 0.0):
     return Ar[:nr, :nr].copy(), Br[:nr, :m].copy(), Cr[:p, :nr].copy(), D.copy()
 
 
-def balance(A, B, C):
+def balance(
+    A: npt.ArrayLike, B: npt.ArrayLike, C: npt.ArrayLike
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Diagonal balancing of ``[[A, B], [C, 0]]`` with slycot ``tb01id``.
 
     Returns ``(A_s, B_s, C_s, scale)`` with ``A_s = inv(Ds) A Ds``,
@@ -109,7 +124,9 @@ def balance(A, B, C):
     return As, Bs[:, :m], Cs[:p, :], scale
 
 
-def eval_ss(A, B, C, D, lam: complex) -> np.ndarray:
+def eval_ss(
+    A: npt.ArrayLike, B: npt.ArrayLike, C: npt.ArrayLike, D: npt.ArrayLike, lam: complex
+) -> np.ndarray:
     """Evaluate ``C (lam I - A)^{-1} B + D`` (complex).
 
     Examples
@@ -129,7 +146,7 @@ def eval_ss(A, B, C, D, lam: complex) -> np.ndarray:
     return C @ np.linalg.solve(lam * np.eye(n) - A, B) + D
 
 
-def freq_point(freq: float, dt) -> complex:
+def freq_point(freq: float, dt: TimeStep) -> complex:
     """Map a frequency (rad/s, or rad/sample for ``dt``) to ``s = j w`` or ``z = e^{j w}``.
 
     Examples
@@ -144,7 +161,7 @@ def freq_point(freq: float, dt) -> complex:
     return complex(np.exp(1j * float(freq)))
 
 
-def is_continuous(sys) -> bool:
+def is_continuous(sys: System) -> bool:
     """True for continuous-time systems (``dt`` is 0 or None).
 
     Examples
@@ -156,7 +173,7 @@ def is_continuous(sys) -> bool:
     return sys.dt is None or sys.dt == 0
 
 
-def controllable_basis(A, b, thr: float) -> np.ndarray:
+def controllable_basis(A: npt.ArrayLike, b: npt.ArrayLike, thr: float) -> np.ndarray:
     """Orthonormal basis of the controllable subspace of ``(A, b)`` (orthogonal Krylov).
 
     Examples
@@ -195,7 +212,7 @@ def _ab08nd_ldwork(n: int, m: int, p: int) -> int:
     return max(1, 4 * s * s + 8 * (n + m + p) + 64)
 
 
-def gzero(sys, tol: TolerancePolicy | None = None) -> np.ndarray:
+def gzero(sys: System, tol: TolerancePolicy | None = None) -> np.ndarray:
     """Transmission (invariant) zeros with slycot ``ab08nd``.
 
     Examples
@@ -219,7 +236,9 @@ def gzero(sys, tol: TolerancePolicy | None = None) -> np.ndarray:
     return np.sort_complex(z.astype(complex))
 
 
-def ab08nd_kronecker(A, B, C, D, tol: float = 0.0):
+def ab08nd_kronecker(
+    A: npt.ArrayLike, B: npt.ArrayLike, C: npt.ArrayLike, D: npt.ArrayLike, tol: float = 0.0
+) -> tuple[list[int], list[int], int]:
     """Left and right Kronecker indices and normal rank reported by slycot ``ab08nd``.
 
     ``tol`` is ab08nd's relative tolerance of its rank decisions (``0``: its default,
@@ -246,7 +265,7 @@ def ab08nd_kronecker(A, B, C, D, tol: float = 0.0):
     )
 
 
-def dcgain(sys) -> np.ndarray:
+def dcgain(sys: System) -> np.ndarray:
     """DC gain (``s = 0`` or ``z = 1``); ``inf`` entries where a pole sits there.
 
     Examples
@@ -265,7 +284,7 @@ def dcgain(sys) -> np.ndarray:
         return np.full((s.noutputs, s.ninputs), np.inf)
 
 
-def hinfnorm(sys, tol: float = 1e-10) -> float:
+def hinfnorm(sys: System, tol: float = 1e-10) -> float:
     """H-infinity (L-infinity) norm with slycot ``ab13dd``.
 
     Examples
@@ -286,7 +305,7 @@ def hinfnorm(sys, tol: float = 1e-10) -> float:
     return float(gpeak)
 
 
-def hinfminus(sys, freqs=None, npts: int = 400) -> float:
+def hinfminus(sys: System, freqs: npt.ArrayLike | None = None, npts: int = 400) -> float:
     """H-minus index ``inf_w sigma_min(G(jw))`` (smallest singular value).
 
     If ``freqs`` is given the infimum is over those frequencies only;
@@ -306,7 +325,7 @@ def hinfminus(sys, freqs=None, npts: int = 400) -> float:
     A, B, C, D = (np.asarray(x, dtype=float) for x in (s.A, s.B, s.C, s.D))
     dt = s.dt
 
-    def smin(w):
+    def smin(w: float) -> float:
         G = eval_ss(A, B, C, D, freq_point(w, dt))
         sv = np.linalg.svd(G, compute_uv=False)
         k = min(G.shape)
@@ -340,11 +359,11 @@ def hinfminus(sys, freqs=None, npts: int = 400) -> float:
 BOUNDARY_SHIFT = 0.1
 
 
-def _discrete(dt) -> bool:
+def _discrete(dt: TimeStep) -> bool:
     return not (dt is None or dt == 0 or dt is False)
 
 
-def freq_scale(A, dt=0, ref: float | None = None) -> float:
+def freq_scale(A: npt.ArrayLike, dt: TimeStep = 0, ref: float | None = None) -> float:
     """Frequency scale of a state matrix: geometric mean of its nonzero ``|eig|``.
 
     Eigenvalues below ``sqrt(eps) ref`` count as zero (a computed zero eigenvalue is
@@ -368,7 +387,9 @@ def freq_scale(A, dt=0, ref: float | None = None) -> float:
     return float(np.exp(np.mean(np.log(ev)))) if ev.size else 1.0
 
 
-def sample_points(A, dt=0, ks=range(-2, 3)) -> np.ndarray:
+def sample_points(
+    A: npt.ArrayLike, dt: TimeStep = 0, ks: Iterable[int] = range(-2, 3)
+) -> np.ndarray:
     """Fixed complex test points on the frequency scale of ``A``, away from its eigenvalues.
 
     Continuous time: ``(0.37 + 1j) wc 10^k``, ``wc = freq_scale(A)``; discrete time:
@@ -406,7 +427,13 @@ def _unit(X: np.ndarray, axis: int) -> np.ndarray:
     return X / np.where(nrm > 0, nrm, 1.0)
 
 
-def minimal_part(A, B, C, D, tol: TolerancePolicy | None = None):
+def minimal_part(
+    A: npt.ArrayLike,
+    B: npt.ArrayLike,
+    C: npt.ArrayLike,
+    D: npt.ArrayLike,
+    tol: TolerancePolicy | None = None,
+) -> Realization:
     """Controllable and observable part of ``(A, B, C, D)`` by orthogonal Krylov bases.
 
     The controllable subspace of ``(A, B)`` and then the observable subspace of the
@@ -449,7 +476,9 @@ def minimal_part(A, B, C, D, tol: TolerancePolicy | None = None):
     return L.T @ A1 @ L, L.T @ B1, C1 @ L, D.copy()
 
 
-def pole_at(A, lam, tol: TolerancePolicy | None = None, ref: float | None = None) -> bool:
+def pole_at(
+    A: npt.ArrayLike, lam: complex, tol: TolerancePolicy | None = None, ref: float | None = None
+) -> bool:
     """Whether ``lam`` is an eigenvalue of ``A`` by the rank rule: ``rank(lam I - A) < n``.
 
     The rank is decided by the tolerance policy with the reference ``ref + |lam|``, the
@@ -473,7 +502,7 @@ def pole_at(A, lam, tol: TolerancePolicy | None = None, ref: float | None = None
     return pol.rank(lam * np.eye(n) - A, ref=ref) < n
 
 
-def boundary_poles(A, dt=0, tol: TolerancePolicy | None = None,
+def boundary_poles(A: npt.ArrayLike, dt: TimeStep = 0, tol: TolerancePolicy | None = None,
                    ref: float | None = None) -> np.ndarray:
     """Eigenvalues of ``A`` on the stability boundary (imaginary axis / unit circle).
 
@@ -500,13 +529,20 @@ def boundary_poles(A, dt=0, tol: TolerancePolicy | None = None,
     return np.array(out, dtype=complex)
 
 
-def _norm(A) -> float:
+def _norm(A: npt.ArrayLike) -> float:
     A = np.atleast_2d(np.asarray(A, dtype=float))
     return float(np.linalg.norm(A, 2)) if A.size else 0.0
 
 
-def peak_gain(A, B, C, D, dt=0, tol: TolerancePolicy | None = None,
-              ref: float | None = None) -> float:
+def peak_gain(
+    A: npt.ArrayLike,
+    B: npt.ArrayLike,
+    C: npt.ArrayLike,
+    D: npt.ArrayLike,
+    dt: TimeStep = 0,
+    tol: TolerancePolicy | None = None,
+    ref: float | None = None,
+) -> float:
     """A finite peak gain of ``C (sI - A)^{-1} B + D``: its size over frequency.
 
     The L-infinity norm (slycot ``ab13dd``) of the minimal realisation
@@ -550,7 +586,15 @@ def peak_gain(A, B, C, D, dt=0, tol: TolerancePolicy | None = None,
     return float("inf")  # pragma: no cover - three shifted contours all hit a pole
 
 
-def channel_gains(A, B, C, D, lams, dt=0, tol: TolerancePolicy | None = None):
+def channel_gains(
+    A: npt.ArrayLike,
+    B: npt.ArrayLike,
+    C: npt.ArrayLike,
+    D: npt.ArrayLike,
+    lams: npt.ArrayLike,
+    dt: TimeStep = 0,
+    tol: TolerancePolicy | None = None,
+) -> tuple[np.ndarray, float, np.ndarray]:
     """Gains of one channel (a SISO entry or one column) at points and its peak gain.
 
     Returns ``(values, peak, poles)`` for the minimal realisation
@@ -588,7 +632,16 @@ def channel_gains(A, B, C, D, lams, dt=0, tol: TolerancePolicy | None = None):
     return vals, peak_gain(Am, Bm, Cm, Dm, dt, tol, ref), poles
 
 
-def glcf(A, B, C, D, poles=None, smarg=None, dt=None, sdeg=None):
+def glcf(
+    A: npt.ArrayLike,
+    B: npt.ArrayLike,
+    C: npt.ArrayLike,
+    D: npt.ArrayLike,
+    poles: npt.ArrayLike | None = None,
+    smarg: float | None = None,
+    dt: TimeStep = None,
+    sdeg: float | None = None,
+) -> tuple[Realization, Realization, np.ndarray]:
     """Left coprime factorisation ``G = M^{-1} N`` with pole assignment.
 
     Output injection ``K`` (slycot ``sb01bd`` on the dual pair) places the
