@@ -21,15 +21,24 @@ with only ``eta`` states, and its poles are assigned at the same time.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import TypeAlias
 
 import numpy as np
+import numpy.typing as npt
 import scipy.linalg as sla
 
 from .tolerance import TolerancePolicy
 
+#: Prescribed (or reference) poles: a sequence of real or complex values, complex ones
+#: with their conjugates.
+Poles: TypeAlias = "Sequence[complex] | np.ndarray"
+#: ``(M0, N0, degrees, discrete)`` of a system pencil (:attr:`StateNullspace.pencil`).
+PencilData: TypeAlias = tuple[np.ndarray, np.ndarray, list[int], bool]
 
-def observable_pair(poles) -> tuple[np.ndarray, np.ndarray]:
+
+def observable_pair(poles: Poles) -> tuple[np.ndarray, np.ndarray]:
     """Real observable pair ``(L, c)`` with ``eig(L) = poles``.
 
     A cascade of first-order blocks (real poles) and 2x2 rotation blocks
@@ -106,16 +115,17 @@ class PoleNullspace:
     #: ``poles/scale``; ``None`` for solutions computed with ``extra`` constraints.
     coefs: np.ndarray | None = None
     scale: float = 1.0
-    #: the pole-free space these rows realise (:class:`StateNullspace` or
-    #: :class:`PolyNullspace`); its numerators are this solution's
-    source: object | None = None
+    #: the pole-free space these rows realise (:class:`StateNullspace`; the rows of
+    #: :meth:`PolyNullspace.realize` keep ``coefs`` instead); its numerators are this
+    #: solution's
+    source: StateNullspace | None = None
 
     @property
     def dim(self) -> int:
         """Number of independent solutions (over the constants)."""
         return self.deltas.shape[0]
 
-    def numerators(self, lam) -> np.ndarray:
+    def numerators(self, lam: complex) -> np.ndarray:
         """``n_i(lam)`` for every solution (q x r); pole-independent."""
         if self.source is not None:
             return self.source.numerators(lam)
@@ -158,7 +168,7 @@ class PolyNullspace:
         """Degree bound."""
         return self.coefs.shape[1] - 1
 
-    def realize(self, poles) -> PoleNullspace:
+    def realize(self, poles: Poles) -> PoleNullspace:
         """The same space as proper rows ``n_i(s)/d(s)`` realised on ``observable_pair(poles)``.
 
         An exact linear change of coordinates (no rank decision): with ``s' = s/scale``,
@@ -178,8 +188,7 @@ class PolyNullspace:
                                  scale=self.scale)
         Ls = L / self.scale
         a = np.real(np.poly(Ls))[::-1]  # a[k] = coefficient of s'^k, a[eta] = 1
-        B = [None] * eta
-        B[eta - 1] = np.eye(eta)
+        B = [np.eye(eta)] * eta  # B[eta - 1] = I; the others are set below
         for k in range(eta - 1, 0, -1):
             B[k - 1] = Ls @ B[k] + a[k] * np.eye(eta)
         T = np.vstack([c @ B[k] for k in range(eta)])  # m_k = (c B_k) beta'
@@ -190,7 +199,7 @@ class PolyNullspace:
                              scale=self.scale)
 
 
-def poly_constraint(b: np.ndarray, lam, eta: int, scale: float = 1.0) -> np.ndarray:
+def poly_constraint(b: npt.ArrayLike, lam: complex, eta: int, scale: float = 1.0) -> np.ndarray:
     """Rows on ``vec(coefs)`` (length ``(eta+1) r``) expressing ``n(lam) b = 0``.
 
     Real and imaginary parts (one row if the constraint is real).
@@ -208,8 +217,9 @@ def poly_constraint(b: np.ndarray, lam, eta: int, scale: float = 1.0) -> np.ndar
     return np.vstack([row.real, row.imag])
 
 
-def poly_nullspace(M0, N0, eta: int, tol: TolerancePolicy | None = None,
-                   extra: np.ndarray | None = None, scale: float = 1.0) -> PolyNullspace:
+def poly_nullspace(M0: npt.ArrayLike, N0: npt.ArrayLike, eta: int,
+                   tol: TolerancePolicy | None = None, extra: np.ndarray | None = None,
+                   scale: float = 1.0) -> PolyNullspace:
     """All polynomial rows ``n(s)`` of degree ``<= eta`` with ``n(s)(M0 - s N0) = 0``.
 
     In the scaled variable ``s' = s/scale`` the coefficients ``n_0..n_eta`` solve
@@ -232,12 +242,13 @@ def poly_nullspace(M0, N0, eta: int, tol: TolerancePolicy | None = None,
     for j in range(eta + 1):  # coefficient n_j appears in equations j (M0) and j+1 (-N0)
         K[j * k : (j + 1) * k, j * r : (j + 1) * r] = M0.T
         K[(j + 1) * k : (j + 2) * k, j * r : (j + 1) * r] = -N0.T
-    ref = np.linalg.norm(np.hstack([M0, N0]), 2) if M0.size else 0.0
+    ref = float(np.linalg.norm(np.hstack([M0, N0]), 2)) if M0.size else 0.0
     X = _null_rows(K, ref, extra, tol)
     return PolyNullspace(coefs=X.reshape(X.shape[0], eta + 1, r), scale=float(scale))
 
 
-def constraint_is_active(space: PolyNullspace, M0, N0, extra: np.ndarray,
+def constraint_is_active(space: PolyNullspace, M0: npt.ArrayLike, N0: npt.ArrayLike,
+                         extra: npt.ArrayLike,
                          tol: TolerancePolicy | None = None) -> bool:
     """Whether the ``extra`` rows lower the dimension of ``space`` (the degree-``eta`` space
     of :func:`poly_nullspace` for ``M0 - s N0``), without a new SVD of the stacked system.
@@ -265,7 +276,7 @@ def constraint_is_active(space: PolyNullspace, M0, N0, extra: np.ndarray,
         return False
     M0 = np.atleast_2d(np.asarray(M0, dtype=float))
     N0 = np.atleast_2d(np.asarray(N0, dtype=float)) * float(space.scale)
-    ref = np.linalg.norm(np.hstack([M0, N0]), 2) if M0.size else 0.0
+    ref = float(np.linalg.norm(np.hstack([M0, N0]), 2)) if M0.size else 0.0
     ex = ex[keep] / nrm[keep, None] * max(ref, 1.0)
     basis = np.linalg.qr(space.coefs.reshape(q, e1 * r).T)[0]  # orthonormal, (e1 r) x q
     k = M0.shape[1]
@@ -273,7 +284,8 @@ def constraint_is_active(space: PolyNullspace, M0, N0, extra: np.ndarray,
     return bool(np.linalg.norm(ex @ basis, 2) > tol.threshold(ref, size))
 
 
-def _null_rows(K, ref: float, extra, tol: TolerancePolicy) -> np.ndarray:
+def _null_rows(K: np.ndarray, ref: float, extra: np.ndarray | None,
+               tol: TolerancePolicy) -> np.ndarray:
     """Orthonormal rows spanning ``{x : K x = 0, extra x = 0}`` (one SVD, one rank decision).
 
     ``extra`` rows are scaled to ``max(ref, 1)`` so that one threshold (reference
@@ -295,7 +307,8 @@ def _null_rows(K, ref: float, extra, tol: TolerancePolicy) -> np.ndarray:
     return vt[rank:]
 
 
-def _refine_null(K, u, sv, vt, rank, steps: int = 2) -> np.ndarray:
+def _refine_null(K: np.ndarray, u: np.ndarray, sv: np.ndarray, vt: np.ndarray, rank: int,
+                 steps: int = 2) -> np.ndarray:
     """Null vectors ``vt[rank:]`` of ``K`` polished by iterative refinement.
 
     ``X <- X - K^+ (K X)`` with the residual ``K X`` accumulated in extended precision
@@ -311,7 +324,8 @@ def _refine_null(K, u, sv, vt, rank, steps: int = 2) -> np.ndarray:
     return refine_toward_null(K, X, u[:, :rank], sv[:rank], vt[:rank], steps).T
 
 
-def refine_toward_null(K, X, U1, s1, V1, steps: int = 2) -> np.ndarray:
+def refine_toward_null(K: np.ndarray, X: np.ndarray, U1: np.ndarray, s1: np.ndarray,
+                       V1: np.ndarray, steps: int = 2) -> np.ndarray:
     """Iterative refinement ``X <- X - K^+ (K X)`` of approximate solutions of ``K X = 0``.
 
     ``K^+ = V1^T diag(1/s1) U1^T`` from a truncated SVD already computed (the rank part);
@@ -337,13 +351,14 @@ def refine_toward_null(K, X, U1, s1, V1, steps: int = 2) -> np.ndarray:
     return X
 
 
-def pole_nullspace(M0, N0, poles, tol: TolerancePolicy | None = None,
+def pole_nullspace(M0: npt.ArrayLike, N0: npt.ArrayLike, poles: Poles,
+                   tol: TolerancePolicy | None = None,
                    scale: float = 1.0) -> PoleNullspace:
     """All proper left annihilators of ``M0 - s N0`` with denominator ``prod(s - poles)``.
 
     Parameters
     ----------
-    M0, N0 : ndarray
+    M0, N0 : array_like
         Pencil matrices (rows = equations the row vector multiplies).
     poles : sequence
         The ``eta`` prescribed poles (``eta = 0`` gives constant vectors).
@@ -399,7 +414,7 @@ class SylvesterSolver:
     [[[-0.333333333333]]]
     """
 
-    def __init__(self, A, Ap):
+    def __init__(self, A: npt.ArrayLike, Ap: npt.ArrayLike) -> None:
         A = np.atleast_2d(np.asarray(A, dtype=float)) if np.size(A) else np.zeros((0, 0))
         Ap = np.atleast_2d(np.asarray(Ap, dtype=float)) if np.size(Ap) else np.zeros((0, 0))
         self.na, self.np_ = A.shape[0], Ap.shape[0]
@@ -415,7 +430,7 @@ class SylvesterSolver:
         self.sep = float(np.abs(d1[:, None] - d2[None, :]).min()) if d1.size and d2.size \
             else np.inf
 
-    def solve(self, Y) -> np.ndarray:
+    def solve(self, Y: npt.ArrayLike) -> np.ndarray:
         """``X`` with ``A X_k - X_k Ap = Y_k`` for each ``Y_k`` of the batch ``Y`` (m, na, np)."""
         Y = np.asarray(Y, dtype=float)
         m = Y.shape[0]
@@ -435,7 +450,7 @@ class SylvesterSolver:
         return (self.U @ np.transpose(X, (1, 0, 2)) @ self.V.conj().T).real
 
 
-def system_pencil_states(M0, N0) -> int | None:
+def system_pencil_states(M0: npt.ArrayLike, N0: npt.ArrayLike) -> int | None:
     """``nc`` if ``N0 = [[I_nc, 0], [0, 0]]`` (a system pencil with ``E = I``), else ``None``.
 
     Examples
@@ -494,7 +509,7 @@ class AnnihilatorEquations:
     ro: int
     sep: float
 
-    def rows(self, z) -> tuple[np.ndarray, np.ndarray]:
+    def rows(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(B, D)`` (pencil rows) of the unknowns ``z`` (a vector)."""
         nb = self.nf * self.ro
         Bo = z[:nb].reshape(self.nf, self.ro)
@@ -504,7 +519,9 @@ class AnnihilatorEquations:
                 np.hstack([np.zeros((self.q, self.nc)), Do]))
 
 
-def annihilator_equations(A, C, M0, nc: int) -> AnnihilatorEquations:
+def annihilator_equations(
+    A: npt.ArrayLike, C: npt.ArrayLike, M0: npt.ArrayLike, nc: int
+) -> AnnihilatorEquations:
     """Reduced equations of the left annihilators realised on ``(A, C)`` (see
     :class:`AnnihilatorEquations`).
 
@@ -541,7 +558,9 @@ def annihilator_equations(A, C, M0, nc: int) -> AnnihilatorEquations:
     return AnnihilatorEquations(K=K, X=X, nf=nf, q=q, nc=nc, ro=ro, sep=solver.sep)
 
 
-def basis_poles(eta: int, A, scale: float = 1.0, discrete: bool = False) -> list:
+def basis_poles(
+    eta: int, A: npt.ArrayLike, scale: float = 1.0, discrete: bool = False
+) -> list[complex]:
     """Reference poles of the coordinates of :class:`StateNullspace` (not filter poles).
 
     A left annihilator of a plant of order ``n`` has a numerator whose output part behaves like
@@ -572,7 +591,7 @@ def basis_poles(eta: int, A, scale: float = 1.0, discrete: bool = False) -> list
                    key=lambda e: abs(e))
     modes = [complex(e.real, 0.0) if abs(e.imag) <= tiny else complex(e) for e in modes]
 
-    def moved(e):
+    def moved(e: complex) -> complex:
         if discrete:
             return e / 2
         r = abs(e)
@@ -580,7 +599,7 @@ def basis_poles(eta: int, A, scale: float = 1.0, discrete: bool = False) -> list
             return complex(-float(scale), 0.0)
         return e - r / 2
 
-    out: list = []
+    out: list[complex] = []
     if modes:
         idx = np.unique(np.round(np.linspace(0, len(modes) - 1, len(modes))).astype(int))
         order = list(idx)
@@ -612,7 +631,7 @@ def basis_poles(eta: int, A, scale: float = 1.0, discrete: bool = False) -> list
         out += [complex(f, 0.0) for f in fill]
     # distinct poles (repeated plant modes give repeated candidates): scale a duplicate (with
     # its conjugate) by 1.07 until it is 2 % of its modulus from the others and the plant
-    res: list = []
+    res: list[complex] = []
     k = 0
     while k < len(out):
         p = out[k]
@@ -653,14 +672,14 @@ class StateNullspace:
     c: np.ndarray
     betas: np.ndarray  # (q, eta, r)
     deltas: np.ndarray  # (q, r)
-    poles: list
+    poles: list[complex]
     scale: float
     eqs: AnnihilatorEquations | None  # None: a single given row (:meth:`single_row`)
     coords: np.ndarray  # (q, nz) orthonormal rows
     colscale: np.ndarray  # (nz,)
     residual: float = 0.0  # largest singular value of the scaled K on the space, relative
     #: ``(M0, N0, degrees, discrete)`` of the pencil, to solve on other chains (``realize``)
-    pencil: tuple | None = None
+    pencil: PencilData | None = None
 
     @property
     def dim(self) -> int:
@@ -672,14 +691,14 @@ class StateNullspace:
         """Degree bound."""
         return self.L.shape[0]
 
-    def _phi(self, lam) -> np.ndarray:
+    def _phi(self, lam: complex) -> np.ndarray:
         eta = self.eta
         if eta == 0:
             return np.zeros(0, dtype=complex)
         return np.linalg.solve((complex(lam) * np.eye(eta) - self.L).T, self.c.ravel()
                                .astype(complex))
 
-    def numerators(self, lam) -> np.ndarray:
+    def numerators(self, lam: complex) -> np.ndarray:
         """``n_i(lam)`` for every solution (q x r); pole-free (independent of any
         requested poles)."""
         ph = self._phi(lam)
@@ -688,7 +707,7 @@ class StateNullspace:
             else 1.0
         return w * dd
 
-    def realize(self, poles) -> PoleNullspace:
+    def realize(self, poles: Poles) -> PoleNullspace:
         """The same numerators over the denominator with roots ``poles``.
 
         Output injection (a left coprime factor, as Varga's ``glcf``): with ``K`` placing the
@@ -753,7 +772,8 @@ class StateNullspace:
                              source=self)
 
     @classmethod
-    def single_row(cls, L, B, c, D, scale: float = 1.0, pencil=None) -> StateNullspace:
+    def single_row(cls, L: npt.ArrayLike, B: npt.ArrayLike, c: npt.ArrayLike, D: npt.ArrayLike,
+                   scale: float = 1.0, pencil: PencilData | None = None) -> StateNullspace:
         """A one-dimensional space spanned by the row ``w = c (sI - L)^{-1} B + D`` (e.g. the
         only basis row of the least degree, from the staircase: nothing to solve)."""
         L = np.atleast_2d(np.asarray(L, dtype=float)) if np.size(L) else np.zeros((0, 0))
@@ -806,10 +826,12 @@ class StateNullspace:
                              betas=self.betas + K[None, :, :] * self.deltas[:, None, :],
                              deltas=self.deltas.copy(), scale=self.scale, source=self)
 
-    def constraint_rows(self, b, lam) -> np.ndarray:
+    def constraint_rows(self, b: npt.ArrayLike, lam: complex) -> np.ndarray:
         """Rows (real and imaginary parts) on the scaled unknowns expressing
         ``w(lam) b = 0`` (equivalently ``n(lam) b = 0``)."""
         eq = self.eqs
+        if eq is None:  # a single given row (:meth:`single_row`): no reduced unknowns
+            raise ValueError("a single-row space has no reduced equations to constrain")
         b = np.asarray(b).ravel().astype(complex)
         bx, bo = b[: eq.nc], b[eq.nc:]
         ph = self._phi(lam)
@@ -821,7 +843,7 @@ class StateNullspace:
             return row.real.reshape(1, -1)
         return np.vstack([row.real, row.imag])
 
-    def constraint_is_active(self, b, lam, tol: TolerancePolicy, ref: float,
+    def constraint_is_active(self, b: npt.ArrayLike, lam: complex, tol: TolerancePolicy, ref: float,
                              size: int) -> bool:
         """Whether ``n(lam) b = 0`` lowers the dimension of the space: the largest singular
         value of the unit constraint rows on :attr:`coords`, times ``max(ref, 1)``, against
@@ -843,7 +865,7 @@ class StateNullspace:
         return bool(np.linalg.norm(ex @ self.coords.T, 2) > tol.threshold(ref, size))
 
 
-def nullspace_dimension(degrees, eta: int) -> int:
+def nullspace_dimension(degrees: Iterable[int], eta: int) -> int:
     """``sum_i max(0, eta - eta_i + 1)``: the number of independent left annihilators of
     degree ``<= eta`` for left minimal indices ``eta_i`` (predictable-degree property).
 
@@ -855,14 +877,16 @@ def nullspace_dimension(degrees, eta: int) -> int:
     return int(sum(max(0, eta - int(d) + 1) for d in degrees))
 
 
-def state_nullspace(M0, N0, eta: int, tol: TolerancePolicy | None = None, scale: float = 1.0,
-                    degrees=None, discrete: bool = False, poles=None,
-                    pair=None) -> StateNullspace:
+def state_nullspace(M0: npt.ArrayLike, N0: npt.ArrayLike, eta: int,
+                    tol: TolerancePolicy | None = None, scale: float = 1.0,
+                    degrees: Sequence[int] | None = None, discrete: bool = False,
+                    poles: Poles | None = None,
+                    pair: tuple[npt.ArrayLike, npt.ArrayLike] | None = None) -> StateNullspace:
     """All left annihilators of degree ``<= eta`` of a system pencil, in state space.
 
     Parameters
     ----------
-    M0, N0 : ndarray
+    M0, N0 : array_like
         System pencil ``M0 - s N0``, ``N0 = [[I_nc, 0], [0, 0]]``
         (:func:`system_pencil_states`).
     eta : int
@@ -914,6 +938,7 @@ def state_nullspace(M0, N0, eta: int, tol: TolerancePolicy | None = None, scale:
     """
     tol = tol or TolerancePolicy()
     M0 = np.atleast_2d(np.asarray(M0, dtype=float))
+    N0 = np.atleast_2d(np.asarray(N0, dtype=float))
     nc = system_pencil_states(M0, N0)
     if nc is None:
         raise ValueError("state_nullspace needs a system pencil with N0 = [[I, 0], [0, 0]]")
@@ -929,6 +954,7 @@ def state_nullspace(M0, N0, eta: int, tol: TolerancePolicy | None = None, scale:
     else:
         if poles is None:
             poles = basis_poles(eta, M0[:nc, :nc], scale, discrete)
+        poles = list(poles)  # kept as a list (StateNullspace.poles; `if self.poles`)
         L, c = observable_pair(poles)
     eqs = annihilator_equations(L, c, M0, nc)
     K = eqs.K
