@@ -111,9 +111,10 @@ def reference_scale(R, row) -> float:
     """The factor the reference's ``efdsyn`` applies to a residual designed for strong
     detection at DC: over the detected fault columns (``row``), the column whose largest
     ``|DC gain|`` is smallest has that gain scaled to 1, with a positive sign of its largest
-    entry. tvcfdi normalises instead the largest fault-channel peak gain to 1 and does not
-    fix the sign (docs/fdi.md, §3), so a residual of tvcfdi times this factor is the
-    reference's residual."""
+    entry. tvcfdi normalises instead the largest fault-channel peak gain to 1, with the
+    detected-fault entry of largest modulus at the first detection frequency positive
+    (docs/fdi.md, Conventions), so a residual of tvcfdi times this factor is the reference's
+    residual."""
     from tvcfdi.lti import dcgain
 
     g = np.atleast_2d(dcgain(R.sys))[:, list(R.faults)][:, np.asarray(row) != 0]

@@ -157,14 +157,15 @@ def test_cs1_2_open_loop_synthesis_conditions(cs1_2, design):
 
 
 def test_cs1_2_residual_normalisation(design):
-    # convention: tvcfdi scales each residual to unit largest fault peak gain with no sign
-    # fixed; the reference (efdsyn, FDfreq containing 0) to unit DC gain of its weakest
-    # detected fault, that entry positive. For these first-order channels the peak gain is
-    # the DC gain, so the two differ at most in sign
+    # convention: tvcfdi scales each residual to unit largest fault peak gain, its largest
+    # detected-fault gain at the first detection frequency positive (docs/fdi.md,
+    # Conventions); the reference (efdsyn, FDfreq containing 0) to unit DC gain of its weakest
+    # detected fault, that entry positive. For these first-order channels of one fault each
+    # the peak gain is the DC gain, so the two coincide
     _, Rs, _, scales, _, _ = design
     for R in Rs:
         assert hinfnorm(columns(R.sys, R.faults)) == pytest.approx(1.0, rel=1e-9)
-    assert np.allclose(np.abs(scales), 1.0, rtol=1e-9, atol=0)
+    assert np.allclose(scales, 1.0, rtol=1e-9, atol=0)
 
 
 def _table_8_3(fmodel, K, Qtot, Rtil):

@@ -108,14 +108,14 @@ def test_cs2_1_filters_are_constant(cs2, gains):
 
 
 def test_cs2_1_residual_normalisation(gains):
-    # convention: tvcfdi scales each residual to unit largest fault peak gain, its sign not
-    # fixed (R_i may be -e_i); the reference to unit DC gain of its
-    # weakest detected fault with a positive sign (R_i = +e_i). For a constant R they differ
-    # at most in sign
+    # convention: tvcfdi scales each residual to unit largest fault peak gain with its largest
+    # detected-fault DC gain positive (docs/fdi.md, Conventions); the reference to unit DC gain
+    # of its weakest detected fault with a positive sign (R_i = +e_i). For a constant R of one
+    # fault they coincide (before the sign was fixed, row 1 was -e_1 on models 2-11)
     for _, _, Rs in gains:
         for R, row in zip(Rs, SFDI, strict=True):
             assert hinfnorm(columns(R.sys, R.faults)) == pytest.approx(1.0, rel=1e-9)
-            assert abs(reference_scale(R, row)) == pytest.approx(1.0, rel=1e-9)
+            assert reference_scale(R, row) == pytest.approx(1.0, rel=1e-9)
 
 
 def test_cs2_1_table_8_4_nref(syse, gains):

@@ -278,16 +278,21 @@ def _design(
         # of R on or right of the boundary); Q gets those states, R none of its unstable ones
         (AQ, BQ, CQ, DQ), (AR, BR, CR, DR), Mrows = stab
         wref = _fold_factor(wref, Mrows)
-    # normalisation: largest fault-channel peak gain of each row = 1
+    # normalisation: largest fault-channel peak gain of each row = 1, and the sign fixed
+    # (docs/fdi.md, Conventions: the largest detected-fault gain at the first detection
+    # frequency, else at DC, else at the first plant test point where it is real enough, > 0)
+    sign_pts = [freq_point(freqs[0] if freqs else 0.0, pr.dt)] + list(P.pts)
     for k in range(CQ.shape[0]):
         g = 0.0
         for j in det_f:
             g = max(g, safe_peak(AR, BR[:, [j]], CR[[k]], DR[[k]][:, [j]], pr.dt))
-        if g > 0 and np.isfinite(g):
-            CQ[k] /= g
-            DQ[k] /= g
-            CR[k] /= g
-            DR[k] /= g
+        sc = 1.0 / g if g > 0 and np.isfinite(g) else 1.0
+        sc *= _residual_sign(AR, BR[:, det_f], CR[[k]] * sc, DR[[k]][:, det_f] * sc, sign_pts,
+                            fd_tol)
+        CQ[k] *= sc
+        DQ[k] *= sc
+        CR[k] *= sc
+        DR[k] *= sc
     Aq_m, Bq_m, Cq_m, Dq_m = minreal(AQ, BQ, CQ, DQ)
     Ar_m, Br_m, Cr_m, Dr_m = minreal(AR, BR, CR, DR)
     # strong-structure reference (scale-free ratios, so no normalisation needed):
@@ -295,6 +300,38 @@ def _design(
     mf = len(pr.ifa)
     ref = (wref, (P.A_uc, P.H, b_c[:, :mf] * sr[:mf], b_uc[:, :mf] * sr[:mf]))
     return (Aq_m, Bq_m, Cq_m, Dq_m), (Ar_m, Br_m, Cr_m, Dr_m), degs, h, tcond, ref
+
+
+def _residual_sign(A: np.ndarray, B: np.ndarray, c: np.ndarray, d: np.ndarray,
+                  points: list[complex], fd_tol: float) -> float:
+    """The sign (``+1.0`` or ``-1.0``) that fixes the sign convention of one residual row.
+
+    ``(A, B, c, d)`` is the row of the internal form over its detected fault columns, already
+    scaled to unit largest peak gain. At the first of ``points`` where the entry of largest
+    modulus, ``v``, has ``|Re v| > fd_tol`` (the row seeing its faults there, and not in
+    quadrature), the sign is that of ``Re v``, so that this entry becomes positive; a point
+    that is a pole of the row is skipped. ``+1.0`` when no point decides. The points are the
+    first detection frequency (``s = j w``, ``z = e^{j w}``; DC without ``fd_freq``), where
+    ``v`` is real, then the plant test points (complex, off the axis).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A, B = -np.eye(1), np.array([[1.0, -3.0]])  # [1, -3] / (s + 1)
+    >>> _residual_sign(A, B, np.ones((1, 1)), np.zeros((1, 2)), [0j], 1e-4)
+    -1.0
+    """
+    for lam in points:
+        try:
+            v = eval_ss(A, B, c, d, lam).ravel()
+        except np.linalg.LinAlgError:
+            continue
+        if not v.size or not np.all(np.isfinite(v)):
+            continue
+        x = float(v[int(np.argmax(np.abs(v)))].real)
+        if abs(x) > fd_tol:
+            return 1.0 if x > 0 else -1.0
+    return 1.0
 
 
 def _stabilizing_pole(eta: int, poles, sdeg, dt) -> float:
