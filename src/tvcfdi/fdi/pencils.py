@@ -14,19 +14,30 @@ the stable API of :mod:`tvcfdi.fdi`: their signatures may change without notice.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from tvcfdi.lti.nullspace import (
     PoleNullspace,
+    PolyNullspace,
     StateNullspace,
     nullspace_dimension,
     poly_nullspace,
     state_nullspace,
 )
-from tvcfdi.lti.pencil import glnull
-from tvcfdi.lti.ss import balance, controllable_basis, minimal_part, pole_at
+from tvcfdi.lti.pencil import LeftNullspace, glnull
+from tvcfdi.lti.ss import (
+    Realization,
+    TimeStep,
+    balance,
+    controllable_basis,
+    minimal_part,
+    pole_at,
+)
 from tvcfdi.lti.tolerance import TolerancePolicy
 
 from .errors import FDISynthesisError
@@ -44,7 +55,7 @@ POLE_COND_LIMIT = 1e12
 POLY_MAX_DEGREE = 3
 
 
-def is_discrete(dt) -> bool:
+def is_discrete(dt: TimeStep) -> bool:
     """Whether ``dt`` denotes a discrete-time system.
 
     Examples
@@ -55,7 +66,7 @@ def is_discrete(dt) -> bool:
     return not (dt is None or dt == 0 or dt is False)
 
 
-def default_sdeg(dt) -> float:
+def default_sdeg(dt: TimeStep) -> float:
     """Default stability degree of the filter poles: -0.05, or 0.95 in discrete time.
 
     Examples
@@ -66,7 +77,8 @@ def default_sdeg(dt) -> float:
     return 0.95 if is_discrete(dt) else -0.05
 
 
-def pole_list(eta: int, poles, sdeg, dt) -> list[complex]:
+def pole_list(eta: int, poles: npt.ArrayLike | None, sdeg: float | None,
+              dt: TimeStep) -> list[complex]:
     """The ``eta`` filter poles: ``poles`` first (conjugate pairs kept), the rest at ``sdeg``.
 
     Examples
@@ -120,7 +132,7 @@ class PreparedModel:
     ifa: list[int]
     iw: list[int]
     iaux: list[int]
-    dt: object
+    dt: TimeStep
     names_in: list[str]
     names_out: list[str]
     col_scale: np.ndarray
@@ -150,7 +162,7 @@ def prepare(model: FDIModel) -> PreparedModel:
     cn = np.ones(B.shape[1])
     rn = np.ones(C.shape[0])
 
-    def _pow2(x):
+    def _pow2(x: np.ndarray) -> np.ndarray:
         x = np.where(x > 0, x, 1.0)
         return 2.0 ** np.round(np.log2(x))
 
@@ -222,13 +234,14 @@ class DecouplingPencil:
     tol: TolerancePolicy | None = None
     scale: float = 1.0  # plant frequency scale (pole-free nullspace coordinates)
     #: memo of :meth:`degrees` and :meth:`space` (the pencil is immutable once built)
-    memo: dict = field(default_factory=dict, repr=False, compare=False)
+    memo: dict[str | tuple[str, int], Any] = field(default_factory=dict, repr=False,
+                                                   compare=False)
 
     def degrees(self) -> list[int]:
         """Left minimal indices of the pencil (:func:`tvcfdi.lti.pencil.glnull`, memoised)."""
         return self._basis().degrees
 
-    def space(self, eta: int):
+    def space(self, eta: int) -> PolyNullspace | StateNullspace:
         """The degree-``eta`` solution space, pole-free, memoised: up to
         :data:`POLY_MAX_DEGREE` the polynomial route (:func:`tvcfdi.lti.nullspace.poly_nullspace`),
         above it the state-space route (:meth:`_space`, dimension from :meth:`degrees`)."""
@@ -239,21 +252,23 @@ class DecouplingPencil:
                                                 scale=self.scale)
             else:
                 self.memo[key] = self._space(int(eta))
-        return self.memo[key]
+        space: PolyNullspace | StateNullspace = self.memo[key]
+        return space
 
-    def _basis(self):
+    def _basis(self) -> LeftNullspace:
         if "basis" not in self.memo:
             n, M0 = self.nc, self.M0
             self.memo["basis"] = glnull(M0[:n, :n], M0[:n, n:], M0[n:, :n], M0[n:, n:],
                                         tol=self.tol)
             self.memo["degs"] = self.memo["basis"].degrees
-        return self.memo["basis"]
+        basis: LeftNullspace = self.memo["basis"]
+        return basis
 
     def _space(self, eta: int) -> StateNullspace:
         """The space on the coordinates of a staircase basis row of degree ``eta`` when there
         is one (orthogonal coordinates, Varga's basis; accurate for high degrees), else on the
         chain of reference poles (:func:`tvcfdi.lti.nullspace.basis_poles`)."""
-        kw = dict(scale=self.scale, degrees=self.degrees(), discrete=is_discrete(self.pr.dt))
+        degs, disc = self.degrees(), is_discrete(self.pr.dt)
         ln = self._basis()
         rows = [i for i, d in enumerate(ln.degrees) if d == eta]
         if eta > 0 and rows:
@@ -270,14 +285,16 @@ class DecouplingPencil:
                 else np.inf
             big = max(float(np.abs(evp).max()) if evp.size else 1.0, self.scale)
             if Am.shape[0] == eta and sep > 1e-8 * big:
-                return state_nullspace(self.M0, self.N0, eta, self.tol, pair=(Am, Cm), **kw)
-        return state_nullspace(self.M0, self.N0, eta, self.tol, **kw)
+                return state_nullspace(self.M0, self.N0, eta, self.tol, pair=(Am, Cm),
+                                       scale=self.scale, degrees=degs, discrete=disc)
+        return state_nullspace(self.M0, self.N0, eta, self.tol, scale=self.scale, degrees=degs,
+                               discrete=disc)
 
-    def solutions(self, pl) -> PoleNullspace:
+    def solutions(self, pl: Sequence[complex]) -> PoleNullspace:
         """The solutions of degree ``len(pl)`` realised with the poles ``pl``."""
         return self.space(len(pl)).realize(list(pl))
 
-    def cols(self, Bx, Dx):
+    def cols(self, Bx: np.ndarray, Dx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(b_c, b_uc)`` of plant input columns ``[Bx; Dx]``."""
         b_c = self.Vc.T @ Bx
         rows = [b_c, Dx]
@@ -285,11 +302,11 @@ class DecouplingPencil:
             rows.append(np.zeros((len(self.pr.iu), Bx.shape[1])))
         return np.vstack(rows), self.Vuc.T @ Bx
 
-    def g_at(self, lam) -> np.ndarray:
+    def g_at(self, lam: complex) -> np.ndarray:
         """``g_j(lam)`` for all (unit) fault columns, as a (rows of w) x mf matrix."""
         return _g_eval(self.A_uc, self.H, self.Fc, self.Fuc, lam)
 
-    def fault_gains_at(self, lam) -> np.ndarray:
+    def fault_gains_at(self, lam: complex) -> np.ndarray:
         """``||G_fj(lam)||`` of the equilibrated plant for every fault, with the unit fault
         columns of :attr:`Fc` (the reference of the weak structure test)."""
         pr = self.pr
@@ -306,7 +323,7 @@ class DecouplingPencil:
         """Pencil that also decouples fault ``j`` (for the weak-detection dimension test)."""
         return decoupling_pencil(self.pr, self.dec + [self.pr.ifa[j]], self.nullspace, self.tol)
 
-    def fault_pole_at(self, j: int, lam) -> bool:
+    def fault_pole_at(self, j: int, lam: complex) -> bool:
         """Whether ``g_j`` (the channel of fault ``j`` onto ``w``) has a pole at ``lam``.
 
         Such a pole is a plant mode excited by ``f_j`` but not controllable from
@@ -322,7 +339,8 @@ class DecouplingPencil:
         return pole_at(Am, lam, self.tol, ref=float(np.linalg.norm(self.pr.A, 2)))
 
 
-def _g_eval(A_uc, H, b_c, b_uc, lam) -> np.ndarray:
+def _g_eval(A_uc: np.ndarray, H: np.ndarray, b_c: np.ndarray, b_uc: np.ndarray,
+            lam: complex) -> np.ndarray:
     """``g(lam) = b_c + H (lam I - A_uc)^{-1} b_uc`` (input columns acting on ``w``)."""
     nuc = A_uc.shape[0]
     if nuc == 0:
@@ -336,7 +354,8 @@ def _g_eval(A_uc, H, b_c, b_uc, lam) -> np.ndarray:
     return b_c + H @ np.linalg.solve(M, b_uc)
 
 
-def series(Aw, Bw, cw, dw, A_uc, H, bc, buc):
+def series(Aw: np.ndarray, Bw: np.ndarray, cw: npt.ArrayLike, dw: npt.ArrayLike,
+           A_uc: np.ndarray, H: np.ndarray, bc: np.ndarray, buc: np.ndarray) -> Realization:
     """``w g`` for row(s) ``w = (Aw, Bw, cw, dw)`` and one column ``g = (bc, buc)``.
 
     ``cw``, ``dw`` one row (1-D, a SISO result) or several (2-D, a column result).
@@ -359,8 +378,10 @@ def series(Aw, Bw, cw, dw, A_uc, H, bc, buc):
 
 
 def decoupling_pencil(pr: PreparedModel, dec: list[int], nullspace: bool,
-                      tol: TolerancePolicy) -> DecouplingPencil:
+                      tol: TolerancePolicy | None) -> DecouplingPencil:
     """Build the decoupling pencil for the inputs ``[u, dec]`` (see :class:`DecouplingPencil`).
+
+    ``tol`` ``None`` selects the default :class:`~tvcfdi.lti.tolerance.TolerancePolicy`.
 
     Examples
     --------
@@ -373,12 +394,14 @@ def decoupling_pencil(pr: PreparedModel, dec: list[int], nullspace: bool,
     >>> P.M0.shape, P.N0.shape, P.Tq.shape
     ((5, 3), (5, 3), (5, 4))
     """
+    tol = tol or TolerancePolicy()
     n, p = pr.n, pr.p
     mu = len(pr.iu)
     U = pr.iu + list(dec)
     BU = pr.B[:, U]
     if n:
-        ref = np.linalg.norm(np.hstack([pr.A, BU]), 2) if BU.size else np.linalg.norm(pr.A, 2)
+        ref = float(np.linalg.norm(np.hstack([pr.A, BU]), 2) if BU.size
+                    else np.linalg.norm(pr.A, 2))
         Vc = controllable_basis(pr.A, BU, tol.threshold(max(ref, 1e-300), n + len(U)))
         Vc = Vc.reshape(n, -1)
         if Vc.shape[1] == n:
@@ -425,7 +448,7 @@ def decoupling_pencil(pr: PreparedModel, dec: list[int], nullspace: bool,
     return P
 
 
-def freq_scale(A, dt) -> float:
+def freq_scale(A: np.ndarray, dt: TimeStep) -> float:
     """Frequency scale of a plant (geometric mean of |eig A|; 1 in discrete time).
 
     Examples
@@ -441,7 +464,7 @@ def freq_scale(A, dt) -> float:
     return float(np.exp(np.mean(np.log(ev)))) if ev.size else 1.0
 
 
-def plant_points(A, dt, ks=range(-2, 3)) -> np.ndarray:
+def plant_points(A: np.ndarray, dt: TimeStep, ks: Iterable[int] = range(-2, 3)) -> np.ndarray:
     """Fixed complex test points on the plant's frequency scale (one per ``k``).
 
     Examples
@@ -506,7 +529,7 @@ def plant_scale(pr: PreparedModel) -> float:
     return freq_scale(pr.A, pr.dt)
 
 
-def basis_degrees(P: DecouplingPencil, tol) -> list[int]:
+def basis_degrees(P: DecouplingPencil, tol: TolerancePolicy | None) -> list[int]:
     """Left minimal indices of the decoupling pencil via the staircase (glnull).
 
     Examples
@@ -527,7 +550,7 @@ def basis_degrees(P: DecouplingPencil, tol) -> list[int]:
     return glnull(M0[:n, :n], M0[:n, n:], M0[n:, :n], M0[n:, n:], tol=tol).degrees
 
 
-def check_poles(pl, smarg, dt):
+def check_poles(pl: Iterable[complex], smarg: float | None, dt: TimeStep) -> None:
     """Refuse unstable poles and poles outside the margin ``smarg`` (inclusive, as Varga).
 
     Examples
