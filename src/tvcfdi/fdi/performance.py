@@ -223,8 +223,8 @@ def fdisspec(R: FaultChannels, fd_freq: Frequencies = 0.0, fd_tol: float = DEFAU
             continue
         for i, j in zip(*np.nonzero(W), strict=True):
             chan = _column(s, j) if block else _entry(s, i, j)
-            val, peak, _ = channel_gains(*chan, [lam], s.dt)
-            if not (np.isfinite(val[0]) and val[0] >= fd_gain_tol * peak):
+            val_ij, peak_ij, _ = channel_gains(*chan, [lam], s.dt)
+            if not (np.isfinite(val_ij[0]) and val_ij[0] >= fd_gain_tol * peak_ij):
                 out[i, j] = False
     return out
 
