@@ -1,4 +1,4 @@
-"""The kernels' own sin, cos, log (and the sensors' batched sampling built on them): within
+"""The kernels' own sin, cos, log, exp (and the sensors' batched sampling built on them): within
 1 ulp of libm, and the same bits in a vectorised loop as in scalar code, whatever the lane."""
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ def _apply(x, y, m, out):
         out[1, i] = K.cos_reduced(x[i])
         out[2, i] = K.log_positive(y[i])
         out[3, i] = K.cos_turns(m[i])
+        out[4, i] = K.exp_stribeck(-K.STRIBECK_CUTOFF * (1.0 - y[i]))
 
 
 def _ulps(value, ref):
@@ -34,8 +35,10 @@ def test_sin_cos_log_within_one_ulp_of_libm():
     y[:3] = [1.0, 2.0**-53, 0.5]
     m = rng.integers(0, 2**53, n, dtype=np.uint64)
     m[:6] = [0, 1, 2**50, 2**51, 3 * 2**51, 2**53 - 1]
-    out = np.empty((4, n))
+    out = np.empty((5, n))
     _apply(x, y, m, out)
+    e_arg = -K.STRIBECK_CUTOFF * (1.0 - y)   # the Stribeck term's range [-40, 0]
+    assert out[4, 0] == 1.0 and _ulps(out[4], np.exp(e_arg)).max() <= 1.0
     assert _ulps(out[0], np.sin(x)).max() <= 1.0
     assert _ulps(out[1], np.cos(x)).max() <= 1.0
     assert out[2, 0] == 0.0 and _ulps(out[2, 1:], np.log(y[1:])).max() <= 1.0
