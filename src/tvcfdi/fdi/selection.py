@@ -423,6 +423,85 @@ def select_combination(sol, P: DecouplingPencil, det_f, lams, rdim, fd_gain_tol,
     return best
 
 
+def check_combination(sol, P: DecouplingPencil, det_f, lams, h, fd_gain_tol):
+    """Why a given combination ``h`` (rdim x q) of a solution space fails the tests of
+    :func:`select_combination` (``None`` if it passes): ``(j, reason)`` with ``j`` the first
+    requested fault it does not detect (``-1``: its rows are rationally dependent).
+
+    The same tests as for a candidate of the synthesis: relative response
+    (:data:`MIN_RELATIVE_RESPONSE`), the gain threshold at ``lams`` on the reference
+    denominator, the weak structure of the returned filter (:func:`_weak_structure`) and, for
+    several rows, their rational independence.
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np
+    >>> from tvcfdi.fdi import fdimodset
+    >>> from tvcfdi.lti.tolerance import TolerancePolicy
+    >>> G = ct.ss(-1.0, [[1.0, 1.0]], np.ones((3, 1)), 0.0)  # inputs u, d; 3 equal sensors
+    >>> from tvcfdi.fdi.pencils import decoupling_pencil, prepare
+    >>> pr = prepare(fdimodset(G, controls=[0], disturbances=[1], faults_sen=[0, 1, 2]))
+    >>> P = decoupling_pencil(pr, pr.idd, True, TolerancePolicy())
+    >>> sol = P.solutions([])  # degree 0, two solutions
+    >>> check_combination(sol, P, [0, 1], [], np.ones((1, 2)), 1e-2) is None
+    True
+    """
+    V, Sv, ref = solution_values(sol, P, lams)
+    pk = peak_fn(ref, h, P)
+    weak_ratio = _weak_structure(sol, P, V)
+    for j in det_f:
+        Vj = V[:, j, :]
+        nj = np.linalg.norm(h @ Vj) / max(np.linalg.norm(Vj), 1e-300)
+        if nj < MIN_RELATIVE_RESPONSE:
+            return j, (f"relative response {nj:.3g} < {MIN_RELATIVE_RESPONSE:g} of the "
+                       "solution space's")
+        if lams:
+            g = best_gain(h, Sv, pk, j)
+            if g < fd_gain_tol:
+                return j, f"strong-detection gain ratio {g:.3g} < fd_gain_tol = {fd_gain_tol:g}"
+        if not weak_ratio(h, [j]):
+            return j, "seen below fd_tol of the filter's gain at every test point"
+    if h.shape[0] > 1 and _rational_rank(lambda lam: h @ _n_eval(sol, lam), P) < h.shape[0]:
+        return -1, "its rows are rationally dependent"
+    return None
+
+
+def check_full_basis(Aq, Bq, Cq, Dq, P: DecouplingPencil, det_f, lams, h, fd_gain_tol):
+    """As :func:`check_combination`, for a combination ``h`` of the rows of the full
+    (stabilised) basis ``(Aq, Bq, Cq, Dq)`` (the tests of :func:`select_full_basis`).
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np
+    >>> from tvcfdi.fdi import fdimodset
+    >>> from tvcfdi.lti.tolerance import TolerancePolicy
+    >>> G = ct.ss(-1.0, [[1.0, 1.0]], np.ones((3, 1)), 0.0)  # inputs u, d; 3 equal sensors
+    >>> from tvcfdi.fdi.pencils import decoupling_pencil, prepare
+    >>> pr = prepare(fdimodset(G, controls=[0], disturbances=[1], faults_sen=[0, 1, 2]))
+    >>> P = decoupling_pencil(pr, pr.idd, True, TolerancePolicy())
+    >>> Dq = P.solutions([]).deltas  # the static basis rows, no states
+    >>> check_full_basis(np.zeros((0, 0)), np.zeros((0, Dq.shape[1])), np.zeros((2, 0)), Dq,
+    ...                  P, [0, 1], [], np.ones((1, 2)), 1e-2) is None
+    True
+    """
+    npt = len(P.pts)
+    pts = list(P.pts) + list(lams)
+    V = np.zeros((Cq.shape[0], P.Fc.shape[1], len(pts)), dtype=complex)
+    for k, lam in enumerate(pts):
+        V[:, :, k] = eval_ss(Aq, Bq, Cq, Dq, lam) @ P.g_at(lam)
+
+    def peak(k, jj):
+        return _row_peak(Aq, Bq, h[k] @ Cq, h[k] @ Dq, P, jj)
+
+    for j in det_f:
+        if _combo_ok(h, V[:, :, :npt], V[:, :, npt:], peak, [j], fd_gain_tol) is None:
+            return j, "relative response or strong-detection gain ratio below its threshold"
+    if h.shape[0] > 1 and _rational_rank(lambda lam: h @ eval_ss(Aq, Bq, Cq, Dq, lam),
+                                         P) < h.shape[0]:
+        return -1, "its rows are rationally dependent"
+    return None
+
+
 def _weak_structure(sol, P: DecouplingPencil, V):
     """The weak-structure test of the returned filter (:func:`tvcfdi.fdi.fditspec` on a
     synthesis result), on a combination ``h`` before any filter is built.

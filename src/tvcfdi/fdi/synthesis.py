@@ -37,6 +37,7 @@ import numpy as np
 from tvcfdi.lti.nullspace import (
     StateNullspace,
     annihilator_equations,
+    nullspace_dimension,
     observable_pair,
     refine_toward_null,
     system_pencil_states,
@@ -68,6 +69,8 @@ from .selection import (
     best_gain,
     best_strong_ratio,
     candidates,
+    check_combination,
+    check_full_basis,
     detect_flags,
     fault_blocks,
     peak_fn,
@@ -122,6 +125,7 @@ def _design(
     fd_gain_tol,
     tol: TolerancePolicy,
     simple=False,
+    hdesign=None,
 ):
     dec = pr.idd + [pr.ifa[j] for j in dec_f]
     P = decoupling_pencil(pr, dec, nullspace, tol)
@@ -152,25 +156,19 @@ def _design(
         result = None
         seq = None
         weak_only = None  # a degree whose solutions pass all but the weak structure test
-        if rdim_ > 1:
+        if hdesign is not None:
+            eta = _hdesign_degree(hdesign, degs)
+            sol, pl = _realized_space(P, eta, poles, sdeg, smarg, pr.dt)
+            _hdesign_verdict(check_combination(sol, P, det_f, lams, hdesign, fd_gain_tol),
+                             f"of the degree-{eta} solution space", fnames)
+            result = (eta, sol, hdesign)
+            cand = []
+        elif rdim_ > 1:
             seq = sequential_rows(P, degs, rdim_, poles, sdeg, smarg, det_f, lams, tol, fd_gain_tol)
             if seq is not None:
                 cand = []  # done
         for eta in cand:
-            sp = P.space(eta)
-            if poles is None and isinstance(sp, StateNullspace):
-                # high degree, no requested poles: the rows keep the stable poles of their
-                # coordinates (a staircase row's own, or the reference chain's), the others are
-                # moved into the margin (after Varga's convention; StateNullspace.stabilized)
-                sd = default_sdeg(pr.dt) if sdeg is None else float(sdeg)
-                check_poles([sd], smarg, pr.dt)
-                sol = sp.stabilized(sd, sd if smarg is None else float(smarg),
-                                    is_discrete(pr.dt))
-                pl = list(np.linalg.eigvals(sol.L))
-            else:
-                pl = pole_list(eta, poles, sdeg, pr.dt)
-                check_poles(pl, smarg, pr.dt)
-                sol = P.solutions(pl)
+            sol, pl = _realized_space(P, eta, poles, sdeg, smarg, pr.dt)
             weak, strong = detect_flags(P, pl, det_f, lams, tol, base_dim=sol.dim, space=sol)
             if not (weak.all() and strong.all()):
                 continue
@@ -239,7 +237,16 @@ def _design(
         rdim_ = nv if rdim is None else int(rdim)
         if rdim_ > nv:
             raise FDIInfeasibleError(f"rdim={rdim_} exceeds the nullspace dimension {nv}")
-        h = select_full_basis(Aq, Bq, Cq, Dq, P, det_f, lams, rdim_, fd_gain_tol)
+        if hdesign is not None:
+            if hdesign.shape[1] != nv:
+                raise ValueError(
+                    f"hdesign has {hdesign.shape[1]} columns; with minimal=False its columns "
+                    f"refer to the {nv} rows of the full proper nullspace basis")
+            h = hdesign
+            _hdesign_verdict(check_full_basis(Aq, Bq, Cq, Dq, P, det_f, lams, h, fd_gain_tol),
+                             "of the full nullspace basis", fnames)
+        else:
+            h = select_full_basis(Aq, Bq, Cq, Dq, P, det_f, lams, rdim_, fd_gain_tol)
         if h is None:
             _explain_infeasible(P, det_f, freqs, lams, fnames, tol, degs, poles, sdeg,
                                 fd_gain_tol)
@@ -300,6 +307,115 @@ def _design(
     mf = len(pr.ifa)
     ref = (wref, (P.A_uc, P.H, b_c[:, :mf] * sr[:mf], b_uc[:, :mf] * sr[:mf]))
     return (Aq_m, Bq_m, Cq_m, Dq_m), (Ar_m, Br_m, Cr_m, Dr_m), degs, h, tcond, ref
+
+
+def _realized_space(P: DecouplingPencil, eta: int, poles, sdeg, smarg, dt):
+    """The degree-``eta`` solution space realised with the filter poles, and those poles.
+
+    Without requested poles a state-space (high-degree) space keeps the stable poles of its
+    coordinates (a staircase row's own, or the reference chain's) and the others are moved into
+    the margin (after Varga's convention; :meth:`StateNullspace.stabilized`); otherwise the
+    poles of :func:`pole_list` are assigned. The numerators, hence the meaning of a
+    combination ``h`` of the solutions, do not depend on the poles.
+    """
+    sp = P.space(eta)
+    if poles is None and isinstance(sp, StateNullspace):
+        sd = default_sdeg(dt) if sdeg is None else float(sdeg)
+        check_poles([sd], smarg, dt)
+        sol = sp.stabilized(sd, sd if smarg is None else float(smarg), is_discrete(dt))
+        return sol, list(np.linalg.eigvals(sol.L))
+    pl = pole_list(eta, poles, sdeg, dt)
+    check_poles(pl, smarg, dt)
+    return P.solutions(pl), pl
+
+
+def _hdesign_degree(H: np.ndarray, degs: list[int]) -> int:
+    """The degree whose solution space ``hdesign`` combines: the one of dimension
+    ``H.shape[1]`` (the dimension grows strictly with the degree over the left minimal indices,
+    so it is unique); a ``ValueError`` lists the admissible column counts otherwise."""
+    dims = {nullspace_dimension(degs, e): e for e in sorted(set(degs))}
+    q = H.shape[1]
+    if q not in dims:
+        raise ValueError(
+            f"hdesign has {q} columns; its columns refer to the solution space of one degree "
+            "eta (the nullspace rows of McMillan degree <= eta, as info.hdesign), whose "
+            "dimension for this plant and structure row is one of "
+            + ", ".join(f"{d} (eta = {e})" for d, e in sorted(dims.items())))
+    if H.shape[0] > q:
+        raise ValueError(f"hdesign has {H.shape[0]} rows, more than the dimension {q} of "
+                         f"the degree-{dims[q]} solution space")
+    return dims[q]
+
+
+def _hdesign_verdict(bad: tuple[int, str] | None, space: str, fnames: list[str]) -> None:
+    """Raise for a design matrix that fails the detection tests (``bad`` from
+    :func:`~tvcfdi.fdi.selection.check_combination`): :class:`FDIInfeasibleError` naming the
+    fault it does not detect, :class:`FDISynthesisError` for rationally dependent rows."""
+    if bad is None:
+        return
+    j, why = bad
+    if j < 0:
+        raise FDISynthesisError(f"the rows of hdesign {space} give no rdim-row filter: {why}")
+    raise FDIInfeasibleError(f"the combination hdesign {space} does not detect fault "
+                             f"'{fnames[j]}' ({why})", faults=[fnames[j]])
+
+
+def _as_hdesign(h, rdim) -> np.ndarray | None:
+    """Validate one design matrix: a real 2-D array (a 1-D one is one row) of full row rank,
+    with ``rdim`` rows if ``rdim`` is given; ``None`` passes."""
+    if h is None:
+        return None
+    H = np.asarray(h, dtype=float)
+    if H.ndim == 1:
+        H = H.reshape(1, -1)
+    if H.ndim != 2 or H.size == 0:
+        raise ValueError(f"hdesign must be a nonempty 2-D array, got shape {H.shape}")
+    if not np.all(np.isfinite(H)):
+        raise ValueError("hdesign must be finite")
+    if rdim is not None and H.shape[0] != rdim:
+        raise ValueError(f"hdesign has {H.shape[0]} rows; rdim = {rdim} requires {rdim}")
+    if np.linalg.matrix_rank(H) < H.shape[0]:
+        raise ValueError(f"hdesign must have full row rank ({H.shape[0]}), its rank is "
+                         f"{np.linalg.matrix_rank(H)}")
+    return H
+
+
+def _as_rdim(rdim) -> int | None:
+    """Validate ``rdim``: ``None`` or a positive integer."""
+    if rdim is None:
+        return None
+    if isinstance(rdim, bool) or not isinstance(rdim, int | np.integer) or rdim < 1:
+        raise ValueError(f"rdim must be a positive integer, got {rdim!r}")
+    return int(rdim)
+
+
+def _per_row(value, nb: int, name: str) -> list:
+    """``rdim`` of :func:`efdisyn`: ``None``, one positive integer for every row, or a
+    sequence of one per row (``None`` entries allowed); ``ValueError`` otherwise."""
+    if value is None or isinstance(value, int | np.integer) and not isinstance(value, bool):
+        return [_as_rdim(value)] * nb
+    vals = list(np.ravel(np.asarray(value, dtype=object)))
+    if len(vals) != nb:
+        raise ValueError(f"{name} has {len(vals)} entries; SFDI has {nb} rows (one each)")
+    return [_as_rdim(v) for v in vals]
+
+
+def _per_row_hdesign(hdesign, nb: int) -> list:
+    """``hdesign`` of :func:`efdisyn`: ``None``, one 2-D ``ndarray`` for every row, or a
+    list/tuple of one entry per row (each ``None`` or array_like; validated by row)."""
+    if hdesign is None:
+        return [None] * nb
+    if isinstance(hdesign, np.ndarray):
+        if hdesign.ndim != 2:
+            raise ValueError("hdesign must be a 2-D ndarray (the same design for every row) or "
+                             f"a list with one entry per row of SFDI, got shape {hdesign.shape}")
+        return [hdesign] * nb
+    if not isinstance(hdesign, list | tuple):
+        raise ValueError("hdesign must be a 2-D ndarray or a list/tuple with one entry per row "
+                         f"of SFDI, got {type(hdesign).__name__}")
+    if len(hdesign) != nb:
+        raise ValueError(f"hdesign has {len(hdesign)} entries; SFDI has {nb} rows (one each)")
+    return list(hdesign)
 
 
 def _residual_sign(A: np.ndarray, B: np.ndarray, c: np.ndarray, d: np.ndarray,
@@ -695,14 +811,21 @@ def _run(model, dec_f, det_f, k, opts):
     if opts["poles"] is not None:
         observable_pair(list(np.atleast_1d(opts["poles"])))  # validates conjugate pairs
 
+    rdim = _as_rdim(opts["rdim"])
+    H = _as_hdesign(opts["hdesign"], rdim)
+    if H is not None:
+        if opts["simple"]:
+            raise ValueError("hdesign is not supported with simple=True (a simple basis has "
+                             "one solution space per row)")
+        rdim = H.shape[0]
     tol = FDIOptions(atol=opts["atol"], rtol=opts["rtol"], fd_tol=opts["fd_tol"]).tolerance()
     pr = prepare(model)
     try:
         Qm, Rm, degs, h, tcond, sref = _design(
             pr, dec_f, det_f, sdeg=opts["sdeg"], smarg=opts["smarg"], poles=opts["poles"],
-            rdim=opts["rdim"], nullspace=opts["nullspace"], minimal=opts["minimal"],
+            rdim=rdim, nullspace=opts["nullspace"], minimal=opts["minimal"],
             simple=opts["simple"], fd_freq=opts["fd_freq"], fd_tol=opts["fd_tol"],
-            fd_gain_tol=opts["fd_gain_tol"], tol=tol,
+            fd_gain_tol=opts["fd_gain_tol"], tol=tol, hdesign=H,
         )
     except (RuntimeError, ArithmeticError, np.linalg.LinAlgError) as exc:
         # a reduction that broke down (e.g. an inconsistent staircase, a singular
@@ -744,8 +867,8 @@ def _run(model, dec_f, det_f, k, opts):
 #: the synthesis options shared by :func:`efdsyn` and :func:`efdisyn`, with defaults
 #: (the detection options ``atol``, ``rtol``, ``fd_tol``, ``fd_gain_tol``, ``fd_freq`` from
 #: :data:`tvcfdi.fdi.options.DEFAULTS`)
-SYNTHESIS_OPTIONS = dict(sdeg=None, smarg=None, poles=None, rdim=None, nullspace=True,
-                         simple=False, minimal=True, **DEFAULTS.as_dict())
+SYNTHESIS_OPTIONS = dict(sdeg=None, smarg=None, poles=None, rdim=None, hdesign=None,
+                         nullspace=True, simple=False, minimal=True, **DEFAULTS.as_dict())
 
 
 def _opts(options: dict, unknown: dict) -> dict:
@@ -758,7 +881,7 @@ def _opts(options: dict, unknown: dict) -> dict:
 
 
 @single_blas_thread
-def efdsyn(sysf: FDIModel, *, sdeg=None, smarg=None, poles=None, rdim=None,
+def efdsyn(sysf: FDIModel, *, sdeg=None, smarg=None, poles=None, rdim=None, hdesign=None,
            nullspace=True, simple=False, minimal=True, fd_freq=DEFAULTS.fd_freq,
            fd_tol=DEFAULTS.fd_tol, fd_gain_tol=DEFAULTS.fd_gain_tol, atol=DEFAULTS.atol,
            rtol=DEFAULTS.rtol, **unknown):
@@ -784,8 +907,20 @@ def efdsyn(sysf: FDIModel, *, sdeg=None, smarg=None, poles=None, rdim=None,
         Desired filter poles (complex ones with their conjugates). If fewer
         than the filter order, the rest go to ``sdeg`` (or the last real pole).
     rdim : int, optional
-        Number of residual outputs (default 1 if ``minimal`` else the
-        nullspace dimension).
+        Number of residual outputs (a positive integer; default 1 if ``minimal`` else the
+        nullspace dimension, or the rows of ``hdesign``).
+    hdesign : array_like, optional
+        Design matrix ``H`` (``rdim x q``, full row rank; a 1-D array is one row): the
+        residual is ``H`` times the solutions instead of a combination chosen by the
+        synthesis. With ``minimal=True`` its ``q`` columns refer to the solution space of one
+        degree ``eta`` (the nullspace rows of McMillan degree at most ``eta``, dimension
+        ``sum_i max(0, eta - eta_i + 1)`` over the left minimal indices ``eta_i``: ``q``
+        picks ``eta``), in the basis that ``info.hdesign`` of a synthesis with the same plant,
+        row and options refers to (so passing ``info.hdesign`` back gives the same filter;
+        the basis does not depend on the poles). With ``minimal=False`` the columns refer to
+        the rows of the full proper basis. A wrong shape or rank raises ``ValueError``, a
+        combination that misses a requested fault :class:`FDIInfeasibleError`; not with
+        ``simple=True``.
     nullspace : bool
         ``True``: nullspace of ``[[Gu, Gd], [I, 0]]`` from its system pencil;
         ``False``: nullspace of ``Gd`` applied to the observer-based start
@@ -844,15 +979,23 @@ def efdsyn(sysf: FDIModel, *, sdeg=None, smarg=None, poles=None, rdim=None,
 
 
 @single_blas_thread
-def efdisyn(sysf: FDIModel, SFDI, *, sdeg=None, smarg=None, poles=None, rdim=None,
-            nullspace=True, simple=False, minimal=True, fd_freq=DEFAULTS.fd_freq,
+def efdisyn(sysf: FDIModel, SFDI=None, *, sdeg=None, smarg=None, poles=None, rdim=None,
+            hdesign=None, nullspace=True, simple=False, minimal=True, fd_freq=DEFAULTS.fd_freq,
             fd_tol=DEFAULTS.fd_tol, fd_gain_tol=DEFAULTS.fd_gain_tol, atol=DEFAULTS.atol,
             rtol=DEFAULTS.rtol, **unknown):
     """Bank of exact fault detection and isolation filters, one per row of ``SFDI``.
 
     Row ``i`` of ``SFDI`` (0/1, one column per fault) requests a filter
-    sensitive to the faults marked 1 and decoupled from the faults marked 0.
-    Keyword options as in :func:`efdsyn` (:data:`SYNTHESIS_OPTIONS`).
+    sensitive to the faults marked 1 and decoupled from the faults marked 0; the default
+    ``None`` is the reference's, one row detecting every fault (the filter of :func:`efdsyn`).
+    Keyword options as in :func:`efdsyn` (:data:`SYNTHESIS_OPTIONS`), except:
+
+    rdim : int or sequence, optional
+        One positive integer for every row, or one entry per row (``None``: the default).
+    hdesign : ndarray or list, optional
+        A 2-D ``ndarray`` used for every row, or a list/tuple with one design matrix (or
+        ``None``) per row; each as ``hdesign`` of :func:`efdsyn` for that row's solution space.
+        An invalid ``rdim``/``hdesign`` entry raises ``ValueError`` naming the row.
 
     Returns
     -------
@@ -877,10 +1020,16 @@ def efdisyn(sysf: FDIModel, SFDI, *, sdeg=None, smarg=None, poles=None, rdim=Non
     [0, 0, 0]
     """
     opts = _opts({k: v for k, v in locals().items() if k in SYNTHESIS_OPTIONS}, unknown)
-    S = np.atleast_2d(np.asarray(SFDI)).astype(int)
     mf = len(sysf.faults)
-    if S.shape[1] != mf:
-        raise ValueError(f"SFDI must have {mf} columns (one per fault), got {S.shape[1]}")
+    if mf == 0:
+        raise FDISynthesisError("the model has no fault inputs")
+    # the reference's default: one row detecting every fault (trues(1, mf))
+    S = np.ones((1, mf), dtype=int) if SFDI is None else np.atleast_2d(np.asarray(SFDI)).astype(
+        int)
+    if S.ndim != 2 or S.shape[1] != mf:
+        raise ValueError(f"SFDI must have {mf} columns (one per fault), got shape {S.shape}")
+    rdims = _per_row(rdim, S.shape[0], "rdim")
+    hds = _per_row_hdesign(hdesign, S.shape[0])
     Qs, Rs, infos = [], [], []
     for i, row in enumerate(S):
         det = [j for j in range(mf) if row[j] != 0]
@@ -888,9 +1037,12 @@ def efdisyn(sysf: FDIModel, SFDI, *, sdeg=None, smarg=None, poles=None, rdim=Non
         if not det:
             raise FDISynthesisError(f"row {i} of SFDI requests no fault to detect")
         try:
-            Q, R, info = _run(sysf, dec, det, i + 1, opts)
+            Q, R, info = _run(sysf, dec, det, i + 1, {**opts, "rdim": rdims[i],
+                                                      "hdesign": hds[i]})
         except FDISynthesisError as exc:
             raise exc.for_row(i, row.tolist()) from exc
+        except ValueError as exc:  # an invalid rdim/hdesign entry: say which row
+            raise ValueError(f"SFDI row {i} {row.tolist()}: {exc}") from exc
         Qs.append(Q)
         Rs.append(R)
         infos.append(info)
