@@ -219,6 +219,7 @@ def test_joint_detection_failure_names_the_weakest_fault(monkeypatch):
     efdsyn(m, sdeg=-3)  # feasible with the real candidates
     for mod in (syn, sel):
         monkeypatch.setattr(mod, "candidates", lambda blocks, q, rdim: [np.zeros((rdim, q))])
+    monkeypatch.setattr(sel, "weak_candidates", lambda weak_ratio, det_f: [])  # no fallback
     with pytest.raises(FDISynthesisError,
                        match=r"detectable alone .* no combination tried detects them jointly "
                              r"\(best combination: fault '.+' has relative response 0 "

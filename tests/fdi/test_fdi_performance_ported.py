@@ -479,6 +479,7 @@ def test_numerical_failures_are_typed(monkeypatch):
     # a weak joint failure is numerical (a generic combination would do)
     for mod in (syn, sel):
         monkeypatch.setattr(mod, "candidates", lambda blocks, q, rdim: [np.zeros((rdim, q))])
+    monkeypatch.setattr(sel, "weak_candidates", lambda weak_ratio, det_f: [])  # no fallback
     with pytest.raises(FDINumericalError, match="no combination tried") as exc:
         efdsyn(m, sdeg=-3)
     assert set(exc.value.faults) == set(m.fault_names)

@@ -56,14 +56,18 @@ def _detectable_faults(pr, P, eta, tol, fd_freq, fd_tol, fd_gain_tol, poles=None
     weak, strong = detect_flags(P, pl, faults, lams, tol, base_dim=sol.dim,
                                 weak_test=not lams, space=sol)
     det = weak & strong.all(axis=1)
+    # the selection of the synthesis decides (one decision for both): a combination of the
+    # space passing the relative-response and gain tests and the weak-structure test that
+    # efdsyn/efdisyn apply to the filter they return (selection.select_combination)
     if joint is not None:
         if not det.all():
             return False
-        return not lams or select_combination(sol, P, faults, lams, 1, fd_gain_tol,
-                                              first=True) is not None
+        return select_combination(sol, P, faults, lams, 1, fd_gain_tol, first=True,
+                                  weak_structure=True) is not None
     if lams:
         for j in np.nonzero(det)[0]:
-            det[j] = select_combination(sol, P, [j], lams, 1, fd_gain_tol, first=True) is not None
+            det[j] = select_combination(sol, P, [j], lams, 1, fd_gain_tol, first=True,
+                                        weak_structure=True) is not None
     return det
 
 

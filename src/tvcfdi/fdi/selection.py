@@ -36,6 +36,9 @@ MIN_RELATIVE_RESPONSE = 1e-3
 #: smallest singular value of the unit rows taken from one solution space by
 #: :func:`sequential_rows` (nearly parallel rows would give a degenerate vector filter)
 MIN_ROW_SEPARATION = 0.1
+#: factors of the greedy sum of the weak-structure fallback directions (``_weak_structure``):
+#: six decades, both signs (not thresholds: the candidates are still judged by the tests)
+_GREEDY_FACTORS = tuple(sg * 10.0**e for e in range(-3, 4) for sg in (1.0, -1.0))
 
 
 def _phi(L, c, lam) -> np.ndarray:
@@ -420,7 +423,38 @@ def select_combination(sol, P: DecouplingPencil, det_f, lams, rdim, fd_gain_tol,
             best, best_score = h, score
             if first:
                 break
+    if best is None and weak_ratio is not None and rdim == 1:
+        # no max-min direction of the fault responses passes the weak-structure test: try the
+        # directions that maximise the weak-structure ratios themselves (weak_ratio.directions)
+        for h in weak_candidates(weak_ratio, det_f):
+            score = _combo_ok(h, V, Sv, peak_fn(ref, h, P), det_f, fd_gain_tol)
+            if score is not None and weak_ratio(h, det_f) and score > best_score:
+                best, best_score = h, score
+                if first:
+                    break
     return best
+
+
+def weak_candidates(weak_ratio, det_f) -> list[np.ndarray]:
+    """The fallback candidates of :func:`select_combination` (``weak_structure=True``) when no
+    max-min direction of :func:`candidates` passes the weak-structure test: the directions
+    that maximise the weak-structure ratios themselves (``_weak_structure(...).directions``).
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np
+    >>> from tvcfdi.fdi import fdimodset
+    >>> from tvcfdi.lti.tolerance import TolerancePolicy
+    >>> G = ct.ss(-1.0, [[1.0, 1.0]], np.ones((3, 1)), 0.0)  # inputs u, d; 3 equal sensors
+    >>> from tvcfdi.fdi.pencils import decoupling_pencil, prepare
+    >>> pr = prepare(fdimodset(G, controls=[0], disturbances=[1], faults_sen=[0, 1, 2]))
+    >>> P = decoupling_pencil(pr, pr.idd, True, TolerancePolicy())
+    >>> sol = P.solutions([])
+    >>> V, _, _ = solution_values(sol, P, [])
+    >>> all(h.shape == (1, 2) for h in weak_candidates(_weak_structure(sol, P, V), [0, 1]))
+    True
+    """
+    return weak_ratio.directions(det_f)
 
 
 def check_combination(sol, P: DecouplingPencil, det_f, lams, h, fd_gain_tol):
@@ -531,6 +565,85 @@ def _weak_structure(sol, P: DecouplingPencil, V):
                 return False
         return True
 
+    def directions(det_f) -> list[np.ndarray]:
+        """Unit rows ``h`` (1 x q) maximising the weak-structure ratios: at each test point
+        ``k``, ``rho_j(h)^2 = h A_jk h / h B_k h`` with ``A_jk = Re(v v^H) / ||G_fj||^2``
+        (``v = V[:, j, k]``) and ``B_k = Re(N N^H)`` (``N`` the numerators times ``Tq``: the
+        filter's gain), a real symmetric-definite pencil; ``h`` the dominant generalised
+        eigenvector of ``sum_j a_j A_jk`` with ``a_j`` multiplied by ``1 / rho_j`` after each
+        step (the max-min reweighting of :func:`candidates`, on the ratio the check uses),
+        then each fault's own maximiser. Deterministic, real."""
+        out: list[np.ndarray] = []
+        q = NQ.shape[0]
+        for k in range(NQ.shape[2]):
+            N = NQ[:, :, k]
+            B = np.real(N @ N.conj().T)
+            nb = np.linalg.norm(B, 2)
+            if not nb > 0:
+                continue
+            B = B / nb + np.finfo(float).eps * q * np.eye(q)  # keep it definite
+            As = []
+            for j in det_f:
+                v = V[:, j, k]
+                if not GF[j, k] > 0:
+                    continue
+                As.append(np.real(np.outer(v, v.conj())) / (GF[j, k] ** 2 * nb))
+            if not As:
+                continue
+            wts = np.ones(len(As))
+            for _ in range(12):
+                try:
+                    _, ev = sla.eigh(np.tensordot(wts, np.stack(As), axes=1), B)
+                except (np.linalg.LinAlgError, ValueError):
+                    break
+                h = _unit_sign(ev[:, -1])
+                out.append(h)
+                rho = np.sqrt(np.maximum([float(h[0] @ A @ h[0]) for A in As], 0.0)
+                              / max(float(h[0] @ B @ h[0]), 1e-300))
+                wts = wts / np.maximum(rho, 1e-300)
+                wts /= wts.max()
+            for A in As:
+                try:
+                    out.append(_unit_sign(sla.eigh(A, B)[1][:, -1]))
+                except (np.linalg.LinAlgError, ValueError):
+                    pass
+        # the faults may be seen by different solutions of very different gains (CS1_1 row
+        # [1 1 1 1 0 0 0 1]: four faults by one, the fifth by another with 30 times the
+        # filter gain), where no dominant eigenvector mixes them: a greedy sum of the faults'
+        # own maximisers, each added with the factor (over six decades, both signs) that
+        # maximises the smallest acceptance margin so far
+        own = []
+        for j in det_f:
+            cand = [h for h in out if h.shape[1] == q]
+            if cand:
+                own.append(max(cand, key=lambda h, j=j: margin(h, [j])))
+        if own:
+            acc = own[0]
+            seen = [det_f[0]]
+            for j, d in zip(det_f[1:], own[1:], strict=True):
+                seen.append(j)
+                opts = [acc + f * d for f in _GREEDY_FACTORS]
+                opts = [_unit_sign(o) for o in opts if np.linalg.norm(o) > 0]
+                acc = max(opts + [acc], key=lambda h, seen=tuple(seen): margin(h, seen))
+            out.append(acc)
+        return out
+
+    def margin(h, det_f) -> float:
+        """Smallest acceptance margin of ``h`` over ``det_f``: weak-structure ratio over
+        ``fd_tol`` (best test point) and relative response over :data:`MIN_RELATIVE_RESPONSE`."""
+        qn = np.linalg.norm(np.einsum("rq,qak->rak", h, NQ), axis=1)
+        m = np.inf
+        for j in det_f:
+            rj = np.abs(np.einsum("rq,qk->rk", h, V[:, j, :]))
+            ref = qn * GF[j][None, :]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratio = np.where(ref > 0, rj / ref, 0.0)
+            vn = np.linalg.norm(V[:, j, :])
+            rel = np.linalg.norm(rj) / vn if vn > 0 else 0.0
+            m = min(m, float(ratio.max()) / fd_tol, rel / MIN_RELATIVE_RESPONSE)
+        return m
+
+    ok.directions = directions  # type: ignore[attr-defined]
     return ok
 
 
