@@ -5,6 +5,7 @@ in the scalar remainder, alone, and whatever parameters its neighbours have."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from tvcfdi.plant.parameters import PlantSwitches
 from tvcfdi.sim.faults import parse_fault
@@ -46,3 +47,45 @@ def test_smooth_friction_runs_take_the_scalar_path_with_the_same_bits():
                      options=options)
     for name in ("true_beta", "true_omega_m", "meas_theta_m", "v_q"):
         np.testing.assert_array_equal(alone[name].values[0], batch[name].values[17], name)
+
+
+@pytest.mark.parametrize("filt", ["none", "lowpass"])
+@pytest.mark.parametrize("latch", [True, False])
+def test_batched_bank_equals_monitor_rows(filt, latch):
+    from tvcfdi.runtime import kernels as fdi
+    from tvcfdi.sim.closed_loop import _bank_rows_narrow
+
+    rng = np.random.default_rng(7)
+    n_b, n_x, n_z, n_r, n_f = 21, 2, 5, 3, 3
+    M = rng.normal(size=(n_x + n_r, n_x + n_z)) * 0.5
+    cfg = fdi.decision_config(np.array([0.8, 1.0, 1.2]), filt,
+                              alpha=0.3 if filt == "lowpass" else None, persistence=2,
+                              latch=latch)
+    S = rng.random((n_r, n_f)) < 0.5
+    n_d = fdi.decision_state_size(cfg)
+    XF = rng.normal(size=(n_b, n_x))
+    DSTATE = np.zeros((n_b, n_d))
+    R = np.zeros((n_b, n_r))
+    ALARMS = np.zeros((n_b, n_r), dtype=np.bool_)
+    ISO = np.zeros(n_b, dtype=np.int64)
+    scratch = (np.zeros(n_x), np.zeros(n_z), np.zeros(n_r), np.zeros(n_x + n_z), np.zeros(n_d),
+               np.zeros(n_r), np.zeros(n_r, dtype=np.bool_), np.zeros(n_r, dtype=np.bool_),
+               np.zeros(n_f, dtype=np.bool_))
+    V = np.zeros((n_x + n_z, n_b))
+    V[:n_x] = XF.T
+    OUT, DT = np.zeros((n_x + n_r, n_b)), np.zeros((n_d, n_b))
+    RT, AT = np.zeros((n_r, n_b)), np.zeros((n_r, n_b))
+    alarmed = False
+    for _ in range(30):
+        Z = rng.normal(size=(n_b, n_z))
+        V[n_x:] = Z.T
+        fdi.monitor_rows(M, n_x, cfg, S, Z, XF, DSTATE, R, ALARMS, ISO, *scratch)
+        _bank_rows_narrow(M, n_x, cfg, V, OUT, DT, RT, AT)
+        np.testing.assert_array_equal(V[:n_x], XF.T)
+        np.testing.assert_array_equal(RT, R.T)
+        np.testing.assert_array_equal(AT != 0.0, ALARMS.T)
+        np.testing.assert_array_equal(DT[:1 + 3 * n_r], DSTATE.T[:1 + 3 * n_r])
+        for b in range(n_b):
+            assert fdi.isolate_index(S, ALARMS[b], scratch[-1]) == ISO[b]
+        alarmed = alarmed or ALARMS.any()
+    assert alarmed

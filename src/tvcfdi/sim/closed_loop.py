@@ -68,6 +68,58 @@ def _true_values(x, p, c, out):
     out[M_F_E] = plant.compliance_force_prepared(x, c)
 
 
+@njit(cache=True, error_model="numpy")
+def _bank_rows_narrow(M, n_x, cfg, V, OUT, DT, RT, AT):
+    """One sample of a narrow bank (fewer than 8 columns) with the decision filter "none" or
+    "lowpass", for every run at once, the runs innermost: ``V (n_v, b)`` the filter states
+    (rows ``0 .. n_x - 1``, advanced in place) and the inputs (the rows after them), ``OUT
+    (n_x + n_r, b)`` scratch, ``DT (n_d, b)`` the decision states (the layout of
+    :func:`tvcfdi.runtime.kernels.decision_step`), the residuals into ``RT (n_r, b)`` and the
+    alarms into ``AT (n_r, b)`` (1.0 / 0.0). The same bits as
+    :func:`tvcfdi.runtime.kernels.monitor_rows`: each sum in the order of ``_dot_row`` below 8
+    terms (from 0.0, left to right), each decision the arithmetic of ``_persist``; written as
+    loops over the runs, which vectorise. The isolation verdict is left to the caller (it has
+    no state: the simulator computes it when it records)."""
+    n_rows, n_v = M.shape
+    n_b = V.shape[1]
+    n_r = n_rows - n_x
+    for i in range(n_rows):
+        for b in range(n_b):
+            OUT[i, b] = 0.0
+        for j in range(n_v):
+            m = M[i, j]
+            for b in range(n_b):
+                OUT[i, b] += m * V[j, b]
+        for b in range(n_b):
+            OUT[i, b] = 0.0 + OUT[i, b]
+    for i in range(n_x):
+        for b in range(n_b):
+            V[i, b] = OUT[i, b]
+    lowpass = int(cfg[fdi.C_FILTER]) == fdi.FILTER_LOWPASS
+    alpha = cfg[fdi.C_ALPHA]
+    persistence = cfg[fdi.C_PERSISTENCE]
+    latch = cfg[fdi.C_LATCH] != 0.0
+    for i in range(n_r):
+        thr = cfg[fdi.C_THRESHOLDS + i]
+        for b in range(n_b):
+            r = OUT[n_x + i, b]
+            RT[i, b] = r
+            a = abs(r)
+            prev = DT[1 + i, b]
+            filtered = a if DT[0, b] == 0.0 else prev + alpha * (a - prev)
+            e = filtered if lowpass else a
+            DT[1 + i, b] = e
+            count = DT[1 + n_r + i, b] + 1.0 if e > thr else 0.0
+            DT[1 + n_r + i, b] = count
+            raw = count >= persistence
+            latched = 1.0 if raw else DT[1 + 2 * n_r + i, b]
+            DT[1 + 2 * n_r + i, b] = latched
+            alarm = (latched != 0.0) if latch else raw
+            AT[i, b] = 1.0 if alarm else 0.0
+    for b in range(n_b):
+        DT[0, b] += 1.0
+
+
 @njit(cache=True)
 def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_faults, seeds,
               scenario, n_command, n_ticks, n_sub, delay, fdi_on, fdi_div, M, n_x, P, z_index,
@@ -138,6 +190,17 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
     for b in range(n_runs):
         fdi.decision_init(cfg, DSTATE[b])
     ALARMS = np.zeros((n_runs, n_r), dtype=np.bool_)
+    # a narrow bank with the decision filter "none" or "lowpass": every run's sample at once
+    # (_bank_rows_narrow), its arrays with the runs innermost
+    batched_bank = False
+    if fdi_on and n_v < fdi._UNROLL:
+        variant = fdi.decision_variant(cfg)
+        batched_bank = variant == fdi.VARIANT_NONE or variant == fdi.VARIANT_LOWPASS
+    V = np.zeros((n_v, n_runs))
+    OUT = np.zeros((n_x + n_r, n_runs))
+    DT = np.zeros((n_d, n_runs))
+    RT = np.zeros((n_r, n_runs))
+    AT = np.zeros((n_r, n_runs))
     # 1-D scratch of one run's law and bank (copied from and back to the rows above)
     acc1 = np.zeros(law.ACC_STATE_SIZE)
     volts1 = np.zeros(2)
@@ -207,7 +270,22 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
         # 3. the FDI bank on the measurements and the commanded v_q
         fdi_due = fdi_phase == 0
         fdi_phase = fdi_phase + 1 if fdi_phase + 1 < fdi_div else 0
-        if fdi_on and fdi_due:
+        if fdi_on and fdi_due and batched_bank:
+            for j in range(n_z):
+                zi = z_index[j]
+                for b in range(n_runs):
+                    V[n_x + j, b] = VOLTS[b, 1] if zi < 0 else MEAS[b, zi]
+            if k == 0:
+                # the plant starts at rest under the voltage held before the run (0 V), not
+                # under the ACC's first output: start the filters there
+                for b in range(n_runs):
+                    for j in range(n_z):
+                        z_rest[j] = 0.0 if z_index[j] < 0 else V[n_x + j, b]
+                    fdi.generator_init(P, z_rest, xf1)
+                    for j in range(n_x):
+                        V[j, b] = xf1[j]
+            _bank_rows_narrow(M, n_x, cfg, V, OUT, DT, RT, AT)
+        elif fdi_on and fdi_due:
             for b in range(n_runs):
                 for j in range(n_z):
                     Z[b, j] = VOLTS[b, 1] if z_index[j] < 0 else MEAS[b, z_index[j]]
@@ -257,10 +335,17 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
                 cmd_out[b, i, 2] = VOLTS[b, 0]
                 cmd_out[b, i, 3] = VOLTS[b, 1]
                 cmd_out[b, i, 4] = LOAD[b]
-                for j in range(n_r):
-                    r_out[b, i, j] = R[b, j]
-                    alarm_out[b, i, j] = ALARMS[b, j]
-                iso_out[b, i] = ISO[b]
+                if batched_bank:
+                    for j in range(n_r):
+                        r_out[b, i, j] = RT[j, b]
+                        alarms1[j] = AT[j, b] != 0.0
+                        alarm_out[b, i, j] = alarms1[j]
+                    iso_out[b, i] = fdi.isolate_index(S, alarms1, cand1)
+                else:
+                    for j in range(n_r):
+                        r_out[b, i, j] = R[b, j]
+                        alarm_out[b, i, j] = ALARMS[b, j]
+                    iso_out[b, i] = ISO[b]
         plant.step_batch_vector(X, AD, AQ, LOAD, C, CTF, h, n_sub, W, VF)
         if delay:
             for b in range(n_runs):
