@@ -12,21 +12,35 @@ anything that imports it.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
+
 import numpy as np
+import numpy.typing as npt
 
 from tvcfdi.lti.ss import freq_point
 from tvcfdi.lti.threads import single_blas_thread
+from tvcfdi.lti.tolerance import TolerancePolicy
 
 from .model import FDIModel
 from .options import DEFAULTS, FDIOptions
-from .pencils import basis_degrees, decoupling_pencil, plant_points, pole_list, prepare
+from .pencils import (
+    DecouplingPencil,
+    PreparedModel,
+    basis_degrees,
+    decoupling_pencil,
+    plant_points,
+    pole_list,
+    prepare,
+)
 
 # the structure matrices moved to .performance; still importable from here (older imports)
-from .performance import fdiscond, fdisspec, fditspec  # noqa: F401
+from .performance import Frequencies, fdiscond, fdisspec, fditspec  # noqa: F401
 from .selection import detect_flags, select_combination
 
 
-def _space_info(pr, dec_f, eta_poles, tol, fd_freq):
+def _space_info(pr: PreparedModel, dec_f: Sequence[int], eta_poles: object,
+                tol: TolerancePolicy, fd_freq: Frequencies | None
+                ) -> tuple[list[int], DecouplingPencil | None]:
     """Nullspace degrees and the decoupling pencil (None if the nullspace is empty)."""
     dec = pr.idd + [pr.ifa[j] for j in dec_f]
     P = decoupling_pencil(pr, dec, True, tol)
@@ -36,8 +50,10 @@ def _space_info(pr, dec_f, eta_poles, tol, fd_freq):
     return degs, P
 
 
-def _detectable_faults(pr, P, eta, tol, fd_freq, fd_tol, fd_gain_tol, poles=None, sdeg=None,
-                       joint=None):
+def _detectable_faults(pr: PreparedModel, P: DecouplingPencil, eta: int, tol: TolerancePolicy,
+                       fd_freq: Frequencies | None, fd_tol: float, fd_gain_tol: float,
+                       poles: npt.ArrayLike | None = None, sdeg: float | None = None,
+                       joint: Sequence[int] | None = None) -> bool | np.ndarray:
     """Per fault: detectable by some filter of degree ``eta`` (weak, or strong at ``fd_freq``).
 
     Weak and strong *existence* are rank decisions (:func:`detect_flags`); for
@@ -66,7 +82,7 @@ def _detectable_faults(pr, P, eta, tol, fd_freq, fd_tol, fd_gain_tol, poles=None
                                   weak_structure=True) is not None
     if lams:
         for j in np.nonzero(det)[0]:
-            det[j] = select_combination(sol, P, [j], lams, 1, fd_gain_tol, first=True,
+            det[j] = select_combination(sol, P, [int(j)], lams, 1, fd_gain_tol, first=True,
                                         weak_structure=True) is not None
     return det
 
@@ -84,8 +100,9 @@ class _NullspaceDims:
     One SVD of an ``(n + p + mu) x (n + mu + md + |Z|)`` matrix per point: ``O(n^3)``.
     """
 
-    def __init__(self, pr, tol):
-        self.pr, self.tol, self.memo = pr, tol, {}
+    def __init__(self, pr: PreparedModel, tol: TolerancePolicy) -> None:
+        self.pr, self.tol = pr, tol
+        self.memo: dict[frozenset[int], int] = {}
         n, p, mu = pr.n, pr.p, len(pr.iu)
         cols = pr.iu + pr.idd + pr.ifa
         B = np.vstack([pr.B[:, cols], pr.D[:, cols],
@@ -102,7 +119,7 @@ class _NullspaceDims:
             Sx[:n, :n] -= lam * np.eye(n)
             self.mats.append(np.hstack([Sx, B]))
 
-    def __call__(self, Z) -> int:
+    def __call__(self, Z: Iterable[int]) -> int:
         Z = frozenset(Z)
         d = self.memo.get(Z)
         if d is None:
@@ -118,11 +135,11 @@ class _NullspaceDims:
         return d
 
 
-def _closed_sets(dims: _NullspaceDims, mf: int) -> list[frozenset]:
+def _closed_sets(dims: _NullspaceDims, mf: int) -> list[frozenset[int]]:
     """The closed decoupling sets with a nonzero nullspace (see :func:`fdigenspec`)."""
-    infeasible: list[frozenset] = []
+    infeasible: list[frozenset[int]] = []
 
-    def closure(Z):
+    def closure(Z: frozenset[int]) -> frozenset[int] | None:
         if any(bad <= Z for bad in infeasible):
             return None
         d = dims(Z)
@@ -147,21 +164,24 @@ def _closed_sets(dims: _NullspaceDims, mf: int) -> list[frozenset]:
     return sorted(closed, key=lambda C: sorted(C))
 
 
-def _strong_row_ok(pr, dec, det_idx, tol, fd_freq, fd_tol, fd_gain_tol, poles, sdeg) -> bool:
+def _strong_row_ok(pr: PreparedModel, dec: Sequence[int], det_idx: Sequence[int],
+                   tol: TolerancePolicy, fd_freq: Frequencies | None, fd_tol: float,
+                   fd_gain_tol: float, poles: npt.ArrayLike | None, sdeg: float | None) -> bool:
     """Whether one filter decoupling ``dec`` detects every fault of ``det_idx`` strongly at
     every frequency of ``fd_freq``: the test of :func:`fdichkspec` for that row (the least
     nullspace degree at which it passes)."""
     degs, pen = _space_info(pr, dec, None, tol, fd_freq)
-    if not degs:
+    if not degs or pen is None:
         return False
     return any(_detectable_faults(pr, pen, eta, tol, fd_freq, fd_tol, fd_gain_tol, poles, sdeg,
                                   joint=det_idx) for eta in sorted(set(degs)))
 
 
 @single_blas_thread
-def fdigenspec(sysf: FDIModel, *, fd_freq=DEFAULTS.fd_freq, fd_tol=DEFAULTS.fd_tol,
-               fd_gain_tol=DEFAULTS.fd_gain_tol, atol=DEFAULTS.atol, rtol=DEFAULTS.rtol,
-               poles=None, sdeg=None) -> np.ndarray:
+def fdigenspec(sysf: FDIModel, *, fd_freq: Frequencies | None = DEFAULTS.fd_freq,
+               fd_tol: float = DEFAULTS.fd_tol, fd_gain_tol: float = DEFAULTS.fd_gain_tol,
+               atol: float = DEFAULTS.atol, rtol: float | None = DEFAULTS.rtol,
+               poles: npt.ArrayLike | None = None, sdeg: float | None = None) -> np.ndarray:
     """All achievable fault signatures (weak, or strong at ``fd_freq``).
 
     A row ``s`` is achievable when some filter decoupling ``u``, ``d`` and the faults
@@ -223,9 +243,11 @@ def fdigenspec(sysf: FDIModel, *, fd_freq=DEFAULTS.fd_freq, fd_tol=DEFAULTS.fd_t
 
 
 @single_blas_thread
-def fdichkspec(sysf: FDIModel, SFDI, *, minimal=True, fd_freq=DEFAULTS.fd_freq,
-               fd_tol=DEFAULTS.fd_tol, fd_gain_tol=DEFAULTS.fd_gain_tol, atol=DEFAULTS.atol,
-               rtol=DEFAULTS.rtol, poles=None, sdeg=None):
+def fdichkspec(sysf: FDIModel, SFDI: npt.ArrayLike, *, minimal: bool = True,
+               fd_freq: Frequencies | None = DEFAULTS.fd_freq, fd_tol: float = DEFAULTS.fd_tol,
+               fd_gain_tol: float = DEFAULTS.fd_gain_tol, atol: float = DEFAULTS.atol,
+               rtol: float | None = DEFAULTS.rtol, poles: npt.ArrayLike | None = None,
+               sdeg: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Check the feasibility of each row of a structure matrix.
 
     Returns
@@ -261,7 +283,7 @@ def fdichkspec(sysf: FDIModel, SFDI, *, minimal=True, fd_freq=DEFAULTS.fd_freq,
         dec = [j for j in range(mf) if row[j] == 0]
         det_idx = [j for j in range(mf) if row[j] != 0]
         degs, pen = _space_info(pr, dec, None, tol, fd_freq)
-        if not degs or not det_idx:
+        if not degs or pen is None or not det_idx:
             continue
         lo = -1
         for eta in sorted(set(degs)):
@@ -279,9 +301,11 @@ def fdichkspec(sysf: FDIModel, SFDI, *, minimal=True, fd_freq=DEFAULTS.fd_freq,
 
 
 @single_blas_thread
-def detectable_faults(sysf: FDIModel, *, fd_freq=DEFAULTS.fd_freq, fd_tol=DEFAULTS.fd_tol,
-                      fd_gain_tol=DEFAULTS.fd_gain_tol, atol=DEFAULTS.atol, rtol=DEFAULTS.rtol,
-                      poles=None, sdeg=None) -> np.ndarray:
+def detectable_faults(sysf: FDIModel, *, fd_freq: Frequencies | None = DEFAULTS.fd_freq,
+                      fd_tol: float = DEFAULTS.fd_tol, fd_gain_tol: float = DEFAULTS.fd_gain_tol,
+                      atol: float = DEFAULTS.atol, rtol: float | None = DEFAULTS.rtol,
+                      poles: npt.ArrayLike | None = None,
+                      sdeg: float | None = None) -> np.ndarray:
     """Per-fault detectability: can *some* filter decoupling ``u`` and ``d`` see fault ``j``?
 
     Weakly (``fd_freq=None``, Eq. 24) or strongly at every frequency of
@@ -305,15 +329,15 @@ def detectable_faults(sysf: FDIModel, *, fd_freq=DEFAULTS.fd_freq, fd_tol=DEFAUL
     tol = FDIOptions(atol=atol, rtol=rtol, fd_tol=fd_tol).tolerance()
     pr = prepare(sysf)
     degs, pen = _space_info(pr, [], None, tol, fd_freq)
-    if not degs:
+    if not degs or pen is None:
         return np.zeros(len(pr.ifa), dtype=bool)
     return np.asarray(_detectable_faults(pr, pen, max(degs), tol, fd_freq, fd_tol, fd_gain_tol,
                                          poles, sdeg), dtype=bool)
 
 
 @single_blas_thread
-def is_fault_detectable(sysf: FDIModel, *, fd_tol=DEFAULTS.fd_tol, atol=DEFAULTS.atol,
-                        rtol=DEFAULTS.rtol) -> bool:
+def is_fault_detectable(sysf: FDIModel, *, fd_tol: float = DEFAULTS.fd_tol,
+                        atol: float = DEFAULTS.atol, rtol: float | None = DEFAULTS.rtol) -> bool:
     """Complete fault detectability (Eq. 24): ``rank[Gd Gf_j] > rank Gd`` for every fault.
 
     Decided by that rank test (``mf + 1`` normal ranks of the system matrix, see
@@ -336,9 +360,11 @@ def is_fault_detectable(sysf: FDIModel, *, fd_tol=DEFAULTS.fd_tol, atol=DEFAULTS
 
 
 @single_blas_thread
-def is_strongly_detectable(sysf: FDIModel, freqs=0.0, *, fd_tol=DEFAULTS.fd_tol,
-                           fd_gain_tol=DEFAULTS.fd_gain_tol, atol=DEFAULTS.atol,
-                           rtol=DEFAULTS.rtol, poles=None, sdeg=None) -> bool:
+def is_strongly_detectable(sysf: FDIModel, freqs: Frequencies = 0.0, *,
+                           fd_tol: float = DEFAULTS.fd_tol,
+                           fd_gain_tol: float = DEFAULTS.fd_gain_tol, atol: float = DEFAULTS.atol,
+                           rtol: float | None = DEFAULTS.rtol, poles: npt.ArrayLike | None = None,
+                           sdeg: float | None = None) -> bool:
     """Strong complete detectability on the frequency set ``freqs`` (Eqs. 25-26).
 
     True when every fault can be detected by some filter with a nonzero gain
@@ -355,16 +381,18 @@ def is_strongly_detectable(sysf: FDIModel, freqs=0.0, *, fd_tol=DEFAULTS.fd_tol,
     tol = FDIOptions(atol=atol, rtol=rtol, fd_tol=fd_tol).tolerance()
     pr = prepare(sysf)
     degs, pen = _space_info(pr, [], None, tol, freqs)
-    if not degs:
+    if not degs or pen is None:
         return False
     det = _detectable_faults(pr, pen, max(degs), tol, freqs, fd_tol, fd_gain_tol, poles, sdeg)
-    return bool(det.all())
+    return bool(np.all(det))
 
 
 @single_blas_thread
-def is_weakly_isolable(sysf: FDIModel, SFDI=None, *, minimal=True, fd_tol=DEFAULTS.fd_tol,
-                       fd_gain_tol=DEFAULTS.fd_gain_tol, atol=DEFAULTS.atol,
-                       rtol=DEFAULTS.rtol, poles=None, sdeg=None) -> bool:
+def is_weakly_isolable(sysf: FDIModel, SFDI: npt.ArrayLike | None = None, *,
+                       minimal: bool = True, fd_tol: float = DEFAULTS.fd_tol,
+                       fd_gain_tol: float = DEFAULTS.fd_gain_tol, atol: float = DEFAULTS.atol,
+                       rtol: float | None = DEFAULTS.rtol, poles: npt.ArrayLike | None = None,
+                       sdeg: float | None = None) -> bool:
     """Weak isolability: every row of ``SFDI`` (default identity, Eq. 28) is achievable.
 
     Examples
@@ -383,10 +411,11 @@ def is_weakly_isolable(sysf: FDIModel, SFDI=None, *, minimal=True, fd_tol=DEFAUL
 
 
 @single_blas_thread
-def is_strongly_isolable(sysf: FDIModel, SFDI=None, freqs=0.0, *, minimal=True,
-                         fd_tol=DEFAULTS.fd_tol, fd_gain_tol=DEFAULTS.fd_gain_tol,
-                         atol=DEFAULTS.atol, rtol=DEFAULTS.rtol, poles=None,
-                         sdeg=None) -> bool:
+def is_strongly_isolable(sysf: FDIModel, SFDI: npt.ArrayLike | None = None,
+                         freqs: Frequencies = 0.0, *, minimal: bool = True,
+                         fd_tol: float = DEFAULTS.fd_tol, fd_gain_tol: float = DEFAULTS.fd_gain_tol,
+                         atol: float = DEFAULTS.atol, rtol: float | None = DEFAULTS.rtol,
+                         poles: npt.ArrayLike | None = None, sdeg: float | None = None) -> bool:
     """Strong isolability: every row of ``SFDI`` (default identity) is achievable
     with strong detection at every frequency of ``freqs``.
 

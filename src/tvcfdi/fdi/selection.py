@@ -14,7 +14,12 @@ the stable API of :mod:`tvcfdi.fdi`: their signatures may change without notice.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+from functools import partial
+from typing import Any, TypeAlias
+
 import numpy as np
+import numpy.typing as npt
 import scipy.linalg as sla
 
 from tvcfdi.lti.nullspace import (
@@ -27,7 +32,23 @@ from tvcfdi.lti.nullspace import (
 from tvcfdi.lti.ss import eval_ss, peak_gain
 from tvcfdi.lti.tolerance import TolerancePolicy
 
-from .pencils import DecouplingPencil, check_poles, pole_list, reference_pole, series
+from .pencils import (
+    DecouplingPencil,
+    TimeStep,
+    check_poles,
+    pole_list,
+    reference_pole,
+    series,
+)
+
+#: a realised solution space of one degree (``PoleNullspace``, ``StateNullspace`` stabilised,
+#: or a reference realisation): ``dim``, ``L``, ``c``, ``betas``, ``deltas`` and, for the
+#: pole-free ones, ``numerators``/``source``; the routes share no base class
+Solutions: TypeAlias = Any
+#: peak gain of row ``k``, fault ``j`` of a combination (:func:`peak_fn`)
+PeakFn: TypeAlias = Callable[[int, int], float]
+#: one filter row ``(L, c, beta, delta)``
+Row: TypeAlias = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 #: acceptance of a combination ``h``: for every requested fault ``j`` its response must be
 #: at least this fraction of the solution space's own (``||h V_j|| >= 1e-3 ||V_j||`` over the
@@ -41,14 +62,15 @@ MIN_ROW_SEPARATION = 0.1
 _GREEDY_FACTORS = tuple(sg * 10.0**e for e in range(-3, 4) for sg in (1.0, -1.0))
 
 
-def _phi(L, c, lam) -> np.ndarray:
+def _phi(L: np.ndarray, c: np.ndarray, lam: complex) -> np.ndarray:
     eta = L.shape[0]
     if eta == 0:
         return np.ones(1, dtype=complex)
     return np.concatenate([(c @ np.linalg.inv(lam * np.eye(eta) - L)).ravel(), [1.0]])
 
 
-def safe_peak(A, B, C, D, dt) -> float:
+def safe_peak(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray,
+              dt: TimeStep) -> float:
     """Finite peak gain of a SISO channel (:func:`tvcfdi.lti.ss.peak_gain`; ``inf`` only
     if that computation fails).
 
@@ -67,7 +89,8 @@ def safe_peak(A, B, C, D, dt) -> float:
         return float("inf")
 
 
-def _row_peak(Aw, Bw, cw, dw, P: DecouplingPencil, j: int) -> float:
+def _row_peak(Aw: np.ndarray, Bw: np.ndarray, cw: npt.ArrayLike, dw: npt.ArrayLike,
+              P: DecouplingPencil, j: int) -> float:
     """Peak gain of ``R_fj = w g_j`` for one filter row ``w = (Aw, Bw, cw, dw)``."""
     return safe_peak(*series(Aw, Bw, cw, dw, P.A_uc, P.H, P.Fc[:, j], P.Fuc[:, j]), P.pr.dt)
 
@@ -81,14 +104,15 @@ def _ref_poles(eta: int, P: DecouplingPencil) -> list[float]:
     return [reference_pole(P.pr)] * eta
 
 
-def _w_eval(L, c, betas, deltas, lam) -> np.ndarray:
+def _w_eval(L: np.ndarray, c: np.ndarray, betas: np.ndarray, deltas: np.ndarray,
+            lam: complex) -> np.ndarray:
     """``w_i(lam)`` for every solution ``i`` (q x r)."""
     ph = _phi(L, c, lam)
     return np.einsum("e,qer->qr", ph[:-1], betas) + deltas if L.shape[0] else deltas.astype(
         complex)
 
 
-def pole_free(sol):
+def pole_free(sol: Solutions) -> Solutions | None:
     """The pole-free space a realised solution set comes from (``None`` if it has none).
 
     Examples
@@ -106,14 +130,15 @@ def pole_free(sol):
     return None
 
 
-def _n_eval(sol, lam) -> np.ndarray:
+def _n_eval(sol: Solutions, lam: complex) -> np.ndarray:
     """Pole-free numerators ``n_i(lam)`` of the solutions (``w_i = n_i / d``), q x r."""
     if getattr(sol, "source", None) is not None or getattr(sol, "coefs", None) is not None:
         return sol.numerators(lam)
     return _w_eval(sol.L, sol.c, sol.betas, sol.deltas, lam)
 
 
-def solution_values(sol, P: DecouplingPencil, lams):
+def solution_values(sol: Solutions, P: DecouplingPencil, lams: Sequence[complex]
+                    ) -> tuple[np.ndarray, np.ndarray, Solutions]:
     """Data of the solution space for the detection tests.
 
     Returns ``(V, Sv, ref)``: ``V[i, j, k] = n_i(lam_k) g_j(lam_k)`` at the plant
@@ -148,7 +173,8 @@ def solution_values(sol, P: DecouplingPencil, lams):
     return V, Sv, ref
 
 
-def _combo_ok(h, V, Sv, peak_fn, det_f, fd_gain_tol):
+def _combo_ok(h: np.ndarray, V: np.ndarray, Sv: np.ndarray, peak_fn: PeakFn,
+              det_f: Sequence[int], fd_gain_tol: float) -> float | None:
     """Score of combination ``h`` (rdim x q) or None if it fails.
 
     ``V``, ``Sv`` from :func:`solution_values`. Non-degeneracy: ``||h V_j|| >= m
@@ -161,8 +187,8 @@ def _combo_ok(h, V, Sv, peak_fn, det_f, fd_gain_tol):
     for j in det_f:
         Vj = V[:, j, :]
         vj = h @ Vj  # rdim x points
-        ref = np.linalg.norm(Vj)
-        nj = np.linalg.norm(vj)
+        ref = float(np.linalg.norm(Vj))
+        nj = float(np.linalg.norm(vj))
         if ref == 0 or nj < MIN_RELATIVE_RESPONSE * ref:
             return None
         score = min(score, nj / ref)
@@ -174,7 +200,7 @@ def _combo_ok(h, V, Sv, peak_fn, det_f, fd_gain_tol):
     return score
 
 
-def best_gain(h, Sv, peak_fn, j) -> float:
+def best_gain(h: np.ndarray, Sv: np.ndarray, peak_fn: PeakFn, j: int) -> float:
     """Largest over the rows of ``h`` of ``min_lam |Rref_fj(lam)| / ||Rref_fj||_inf``.
 
     Examples
@@ -204,7 +230,7 @@ def best_gain(h, Sv, peak_fn, j) -> float:
     return best
 
 
-def peak_fn(ref, h, P: DecouplingPencil):
+def peak_fn(ref: Solutions, h: np.ndarray, P: DecouplingPencil) -> PeakFn:
     """Peak gains of the rows of ``h`` applied to the (reference) solution space ``ref``.
 
     Examples
@@ -225,13 +251,30 @@ def peak_fn(ref, h, P: DecouplingPencil):
     beta = np.einsum("kq,qer->ker", h, ref.betas)
     delta = h @ ref.deltas
 
-    def peak(k, j):
+    def peak(k: int, j: int) -> float:
         return _row_peak(ref.L, beta[k], ref.c.ravel(), delta[k], P, j)
 
     return peak
 
 
-def _rational_rank(rows_at, P: DecouplingPencil) -> int:
+def _combined(sol: Solutions, h: np.ndarray) -> Callable[[complex], np.ndarray]:
+    """``lam -> h n(lam)``: the numerators of the combination ``h`` of a solution space."""
+    return lambda lam: h @ _n_eval(sol, lam)
+
+
+def _combined_ss(Aq: np.ndarray, Bq: np.ndarray, Cq: np.ndarray, Dq: np.ndarray,
+                 h: np.ndarray) -> Callable[[complex], np.ndarray]:
+    """``lam -> h W(lam)`` for the rows ``W = (Aq, Bq, Cq, Dq)`` of a realised basis."""
+    return lambda lam: h @ eval_ss(Aq, Bq, Cq, Dq, lam)
+
+
+def _rows_value(row_eval: Callable[[Row, complex], np.ndarray], rows: Sequence[Row],
+                lam: complex) -> np.ndarray:
+    """The values of several filter rows at ``lam``, stacked."""
+    return np.array([row_eval(r, lam) for r in rows])
+
+
+def _rational_rank(rows_at: Callable[[complex], np.ndarray], P: DecouplingPencil) -> int:
     """Rank of a rational matrix: its largest rank at three generic points, on the plant's
     frequency scale (``P.scale``; in discrete time the scale is 1)."""
     return max(np.linalg.matrix_rank(rows_at(P.scale * lam))
@@ -256,7 +299,7 @@ def _unit_sign(h: np.ndarray) -> np.ndarray:
     return h
 
 
-def candidates(blocks, q: int, rdim: int) -> list[np.ndarray]:
+def candidates(blocks: Sequence[np.ndarray], q: int, rdim: int) -> list[np.ndarray]:
     """Deterministic combinations ``h`` (rdim x q) of a solution space, best first.
 
     ``blocks[a]`` (q x m_a) are the responses of the solutions to the ``a``-th
@@ -283,7 +326,7 @@ def candidates(blocks, q: int, rdim: int) -> list[np.ndarray]:
 
     grams = np.stack([W @ W.T for W in Ws]) if Ws else np.zeros((0, q, q))
 
-    def score(h):  # min_a ||h W_a|| (rows averaged), from the Gram matrices
+    def score(h: np.ndarray) -> float:  # min_a ||h W_a|| (rows averaged), from the Gram matrices
         if not Ws:
             return 0.0
         v = np.einsum("ki,aij,kj->a", h, grams, h) / h.shape[0]
@@ -331,7 +374,7 @@ def candidates(blocks, q: int, rdim: int) -> list[np.ndarray]:
     return out
 
 
-def fault_blocks(V, Sv, det_f):
+def fault_blocks(V: np.ndarray, Sv: np.ndarray, det_f: Sequence[int]) -> list[np.ndarray]:
     """Per requested fault, its responses at the test points and at the detection points.
 
     Both parts are normalised separately (each is one criterion of
@@ -360,7 +403,7 @@ def fault_blocks(V, Sv, det_f):
     return out
 
 
-def best_strong_ratio(sol, P: DecouplingPencil, j, lam) -> float:
+def best_strong_ratio(sol: Solutions, P: DecouplingPencil, j: int, lam: complex) -> float:
     """Best gain ratio of fault ``j`` at ``lam`` over the trial combinations (for messages).
 
     Examples
@@ -381,8 +424,9 @@ def best_strong_ratio(sol, P: DecouplingPencil, j, lam) -> float:
                for h in candidates(fault_blocks(V, Sv, [j]), sol.dim, 1))
 
 
-def select_combination(sol, P: DecouplingPencil, det_f, lams, rdim, fd_gain_tol, first=False,
-                       weak_structure=False):
+def select_combination(sol: Solutions, P: DecouplingPencil, det_f: Sequence[int],
+                       lams: Sequence[complex], rdim: int, fd_gain_tol: float,
+                       first: bool = False, weak_structure: bool = False) -> np.ndarray | None:
     """Choose ``h`` (rdim x q) on the solution space; None if no trial passes.
 
     Feasibility has been established by :func:`detect_flags`; here a
@@ -417,7 +461,7 @@ def select_combination(sol, P: DecouplingPencil, det_f, lams, rdim, fd_gain_tol,
         score = _combo_ok(h, V, Sv, peak_fn(ref, h, P), det_f, fd_gain_tol)
         if score is None or (weak_ratio is not None and not weak_ratio(h, det_f)):
             continue
-        if rdim > 1 and _rational_rank(lambda lam, h=h: h @ _n_eval(sol, lam), P) < rdim:
+        if rdim > 1 and _rational_rank(_combined(sol, h), P) < rdim:
             continue
         if score > best_score:
             best, best_score = h, score
@@ -435,7 +479,7 @@ def select_combination(sol, P: DecouplingPencil, det_f, lams, rdim, fd_gain_tol,
     return best
 
 
-def weak_candidates(weak_ratio, det_f) -> list[np.ndarray]:
+def weak_candidates(weak_ratio: _WeakTest, det_f: Sequence[int]) -> list[np.ndarray]:
     """The fallback candidates of :func:`select_combination` (``weak_structure=True``) when no
     max-min direction of :func:`candidates` passes the weak-structure test: the directions
     that maximise the weak-structure ratios themselves (``_weak_structure(...).directions``).
@@ -457,7 +501,9 @@ def weak_candidates(weak_ratio, det_f) -> list[np.ndarray]:
     return weak_ratio.directions(det_f)
 
 
-def check_combination(sol, P: DecouplingPencil, det_f, lams, h, fd_gain_tol):
+def check_combination(sol: Solutions, P: DecouplingPencil, det_f: Sequence[int],
+                      lams: Sequence[complex], h: np.ndarray, fd_gain_tol: float
+                      ) -> tuple[int, str] | None:
     """Why a given combination ``h`` (rdim x q) of a solution space fails the tests of
     :func:`select_combination` (``None`` if it passes): ``(j, reason)`` with ``j`` the first
     requested fault it does not detect (``-1``: its rows are rationally dependent).
@@ -485,7 +531,7 @@ def check_combination(sol, P: DecouplingPencil, det_f, lams, h, fd_gain_tol):
     weak_ratio = _weak_structure(sol, P, V)
     for j in det_f:
         Vj = V[:, j, :]
-        nj = np.linalg.norm(h @ Vj) / max(np.linalg.norm(Vj), 1e-300)
+        nj = float(np.linalg.norm(h @ Vj)) / max(float(np.linalg.norm(Vj)), 1e-300)
         if nj < MIN_RELATIVE_RESPONSE:
             return j, (f"relative response {nj:.3g} < {MIN_RELATIVE_RESPONSE:g} of the "
                        "solution space's")
@@ -495,12 +541,14 @@ def check_combination(sol, P: DecouplingPencil, det_f, lams, h, fd_gain_tol):
                 return j, f"strong-detection gain ratio {g:.3g} < fd_gain_tol = {fd_gain_tol:g}"
         if not weak_ratio(h, [j]):
             return j, "seen below fd_tol of the filter's gain at every test point"
-    if h.shape[0] > 1 and _rational_rank(lambda lam: h @ _n_eval(sol, lam), P) < h.shape[0]:
+    if h.shape[0] > 1 and _rational_rank(_combined(sol, h), P) < h.shape[0]:
         return -1, "its rows are rationally dependent"
     return None
 
 
-def check_full_basis(Aq, Bq, Cq, Dq, P: DecouplingPencil, det_f, lams, h, fd_gain_tol):
+def check_full_basis(Aq: np.ndarray, Bq: np.ndarray, Cq: np.ndarray, Dq: np.ndarray,
+                     P: DecouplingPencil, det_f: Sequence[int], lams: Sequence[complex],
+                     h: np.ndarray, fd_gain_tol: float) -> tuple[int, str] | None:
     """As :func:`check_combination`, for a combination ``h`` of the rows of the full
     (stabilised) basis ``(Aq, Bq, Cq, Dq)`` (the tests of :func:`select_full_basis`).
 
@@ -524,19 +572,30 @@ def check_full_basis(Aq, Bq, Cq, Dq, P: DecouplingPencil, det_f, lams, h, fd_gai
     for k, lam in enumerate(pts):
         V[:, :, k] = eval_ss(Aq, Bq, Cq, Dq, lam) @ P.g_at(lam)
 
-    def peak(k, jj):
+    def peak(k: int, jj: int) -> float:
         return _row_peak(Aq, Bq, h[k] @ Cq, h[k] @ Dq, P, jj)
 
     for j in det_f:
         if _combo_ok(h, V[:, :, :npt], V[:, :, npt:], peak, [j], fd_gain_tol) is None:
             return j, "relative response or strong-detection gain ratio below its threshold"
-    if h.shape[0] > 1 and _rational_rank(lambda lam: h @ eval_ss(Aq, Bq, Cq, Dq, lam),
-                                         P) < h.shape[0]:
+    if h.shape[0] > 1 and _rational_rank(_combined_ss(Aq, Bq, Cq, Dq, h), P) < h.shape[0]:
         return -1, "its rows are rationally dependent"
     return None
 
 
-def _weak_structure(sol, P: DecouplingPencil, V):
+class _WeakTest:
+    """The weak-structure test of :func:`_weak_structure` (``test(h, det_f)``) and its
+    fallback directions (``test.directions(det_f)``)."""
+
+    def __init__(self, ok: Callable[[np.ndarray, Sequence[int]], bool],
+                 directions: Callable[[Sequence[int]], list[np.ndarray]]) -> None:
+        self._ok, self.directions = ok, directions
+
+    def __call__(self, h: np.ndarray, det_f: Sequence[int]) -> bool:
+        return self._ok(h, det_f)
+
+
+def _weak_structure(sol: Solutions, P: DecouplingPencil, V: np.ndarray) -> _WeakTest:
     """The weak-structure test of the returned filter (:func:`tvcfdi.fdi.fditspec` on a
     synthesis result), on a combination ``h`` before any filter is built.
 
@@ -554,7 +613,7 @@ def _weak_structure(sol, P: DecouplingPencil, V):
     NQ = np.stack([_n_eval(sol, lam) @ P.Tq for lam in P.pts], axis=2)  # q x nq x pts
     GF = np.stack([P.fault_gains_at(lam) for lam in P.pts], axis=1)  # mf x pts
 
-    def ok(h, det_f) -> bool:
+    def ok(h: np.ndarray, det_f: Sequence[int]) -> bool:
         qn = np.linalg.norm(np.einsum("rq,qak->rak", h, NQ), axis=1)  # rows x pts
         for j in det_f:
             rj = np.abs(np.einsum("rq,qk->rk", h, V[:, j, :]))
@@ -565,7 +624,7 @@ def _weak_structure(sol, P: DecouplingPencil, V):
                 return False
         return True
 
-    def directions(det_f) -> list[np.ndarray]:
+    def directions(det_f: Sequence[int]) -> list[np.ndarray]:
         """Unit rows ``h`` (1 x q) maximising the weak-structure ratios: at each test point
         ``k``, ``rho_j(h)^2 = h A_jk h / h B_k h`` with ``A_jk = Re(v v^H) / ||G_fj||^2``
         (``v = V[:, j, k]``) and ``B_k = Re(N N^H)`` (``N`` the numerators times ``Tq``: the
@@ -613,10 +672,11 @@ def _weak_structure(sol, P: DecouplingPencil, V):
         # own maximisers, each added with the factor (over six decades, both signs) that
         # maximises the smallest acceptance margin so far
         own = []
-        for j in det_f:
-            cand = [h for h in out if h.shape[1] == q]
-            if cand:
-                own.append(max(cand, key=lambda h, j=j: margin(h, [j])))
+        cand = [h for h in out if h.shape[1] == q]
+        if cand:
+            for j in det_f:
+                sc = [margin(h, [j]) for h in cand]
+                own.append(cand[int(np.argmax(sc))])
         if own:
             acc = own[0]
             seen = [det_f[0]]
@@ -624,30 +684,32 @@ def _weak_structure(sol, P: DecouplingPencil, V):
                 seen.append(j)
                 opts = [acc + f * d for f in _GREEDY_FACTORS]
                 opts = [_unit_sign(o) for o in opts if np.linalg.norm(o) > 0]
-                acc = max(opts + [acc], key=lambda h, seen=tuple(seen): margin(h, seen))
+                pool = opts + [acc]
+                acc = pool[int(np.argmax([margin(h, seen) for h in pool]))]
             out.append(acc)
         return out
 
-    def margin(h, det_f) -> float:
+    def margin(h: np.ndarray, det_f: Sequence[int]) -> float:
         """Smallest acceptance margin of ``h`` over ``det_f``: weak-structure ratio over
         ``fd_tol`` (best test point) and relative response over :data:`MIN_RELATIVE_RESPONSE`."""
         qn = np.linalg.norm(np.einsum("rq,qak->rak", h, NQ), axis=1)
-        m = np.inf
+        m = float("inf")
         for j in det_f:
             rj = np.abs(np.einsum("rq,qk->rk", h, V[:, j, :]))
             ref = qn * GF[j][None, :]
             with np.errstate(divide="ignore", invalid="ignore"):
                 ratio = np.where(ref > 0, rj / ref, 0.0)
-            vn = np.linalg.norm(V[:, j, :])
-            rel = np.linalg.norm(rj) / vn if vn > 0 else 0.0
+            vn = float(np.linalg.norm(V[:, j, :]))
+            rel = float(np.linalg.norm(rj)) / vn if vn > 0 else 0.0
             m = min(m, float(ratio.max()) / fd_tol, rel / MIN_RELATIVE_RESPONSE)
         return m
 
-    ok.directions = directions  # type: ignore[attr-defined]
-    return ok
+    return _WeakTest(ok, directions)
 
 
-def select_full_basis(Aq, Bq, Cq, Dq, P: DecouplingPencil, det_f, lams, rdim, fd_gain_tol):
+def select_full_basis(Aq: np.ndarray, Bq: np.ndarray, Cq: np.ndarray, Dq: np.ndarray,
+                      P: DecouplingPencil, det_f: Sequence[int], lams: Sequence[complex],
+                      rdim: int, fd_gain_tol: float) -> np.ndarray | None:
     """Combination ``h`` of the full (stabilised) basis rows.
 
     Examples
@@ -673,21 +735,23 @@ def select_full_basis(Aq, Bq, Cq, Dq, P: DecouplingPencil, det_f, lams, rdim, fd
         V[:, :, k] = eval_ss(Aq, Bq, Cq, Dq, lam) @ P.g_at(lam)
     npt = len(P.pts)
     for h in candidates(fault_blocks(V[:, :, :npt], V[:, :, npt:], det_f), nv, rdim):
-        def peak(k, j, h=h):
+        def peak(k: int, j: int, h: np.ndarray = h) -> float:
             return _row_peak(Aq, Bq, h[k] @ Cq, h[k] @ Dq, P, j)
 
         # the stabilised full basis has no pole-free form: the gain test is made on it
         if _combo_ok(h, V[:, :, :len(P.pts)], V[:, :, len(P.pts):], peak, det_f,
                      fd_gain_tol) is None:
             continue
-        if _rational_rank(lambda lam, h=h: h @ eval_ss(Aq, Bq, Cq, Dq, lam), P) < rdim:
+        if _rational_rank(_combined_ss(Aq, Bq, Cq, Dq, h), P) < rdim:
             continue
         return h
     return None
 
 
-def sequential_rows(P: DecouplingPencil, degs, rdim, poles, sdeg, smarg, det_f, lams, tol,
-                    fd_gain_tol):
+def sequential_rows(P: DecouplingPencil, degs: Sequence[int], rdim: int,
+                    poles: npt.ArrayLike | None, sdeg: float | None, smarg: float | None,
+                    det_f: Sequence[int], lams: Sequence[complex], tol: TolerancePolicy,
+                    fd_gain_tol: float) -> tuple[Any, ...] | None:
     """``rdim`` rationally independent rows of the least degrees (a simple basis).
 
     Row ``k`` is taken from the solution space of the ``k``-th smallest left
@@ -721,13 +785,13 @@ def sequential_rows(P: DecouplingPencil, degs, rdim, poles, sdeg, smarg, det_f, 
         flags[e] = detect_flags(P, pl, det_f, lams, tol, base_dim=sol.dim, space=sol)
         Vs[e] = solution_values(sol, P, lams)
 
-    def row_eval(row, lam):
+    def row_eval(row: Row, lam: complex) -> np.ndarray:
         L, c, beta, delta = row
         if L.shape[0] == 0:
             return delta.astype(complex)
         return (c @ np.linalg.solve(lam * np.eye(L.shape[0]) - L, beta)).ravel() + delta
 
-    def sees(e, h, j):
+    def sees(e: int, h: np.ndarray, j: int) -> bool:
         a = det_f.index(j)
         weak, strong = flags[e]
         if not (weak[a] and strong[a].all()):
@@ -738,7 +802,9 @@ def sequential_rows(P: DecouplingPencil, degs, rdim, poles, sdeg, smarg, det_f, 
 
     # deterministic greedy: row k takes, among the candidates of its space that keep the
     # rows rationally independent, the first that detects a fault no earlier row detects
-    rows, hs, seen = [], [], set()
+    rows: list[Row] = []
+    hs: list[np.ndarray] = []
+    seen: set[int] = set()
     for e in sd:
         sol = sols[e]
         V, Sv, _ = Vs[e]
@@ -763,13 +829,12 @@ def sequential_rows(P: DecouplingPencil, degs, rdim, poles, sdeg, smarg, det_f, 
             if (prev.size and np.linalg.svd(np.vstack([prev, h]), compute_uv=False)[-1]
                     < MIN_ROW_SEPARATION):
                 continue
-            if max(np.linalg.norm(h @ W) / max(np.linalg.norm(W), 1e-300)
+            if max(float(np.linalg.norm(h @ W)) / max(float(np.linalg.norm(W)), 1e-300)
                    for W in blocks) < MIN_RELATIVE_RESPONSE:
                 continue  # a row blind to every requested fault is of no use
             row = (sol.L, sol.c, np.tensordot(h, sol.betas, axes=1), h @ sol.deltas)
             cand = rows + [row]
-            if _rational_rank(lambda lam, cand=cand: np.array(
-                    [row_eval(r, lam) for r in cand]), P) < len(cand):
+            if _rational_rank(partial(_rows_value, row_eval, cand), P) < len(cand):
                 continue
             new = {j for j in det_f if j not in seen and sees(e, h, j)}
             if pick is None or (new and not pick[2]):
@@ -794,7 +859,7 @@ def sequential_rows(P: DecouplingPencil, degs, rdim, poles, sdeg, smarg, det_f, 
             _stack_rows(rows_ref, rdim, P.M0.shape[0]))
 
 
-def _stack_rows(rows, rdim, r_):
+def _stack_rows(rows: Sequence[Row], rdim: int, r_: int) -> Row:
     """Block-diagonal realisation ``(A, B, C, D)`` of rows ``(L, c, beta, delta)``."""
     nst = sum(r[0].shape[0] for r in rows)
     A = sla.block_diag(*[r[0] for r in rows]) if nst else np.zeros((0, 0))
@@ -811,8 +876,10 @@ def _stack_rows(rows, rdim, r_):
     return A, B, C, D
 
 
-def detect_flags(P: DecouplingPencil, pl, faults, lams, tol: TolerancePolicy, base_dim=None,
-                 weak_test=True, space=None):
+def detect_flags(P: DecouplingPencil, pl: Sequence[complex], faults: Sequence[int],
+                 lams: Sequence[complex], tol: TolerancePolicy, base_dim: int | None = None,
+                 weak_test: bool = True, space: Solutions | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
     """Rank-based detectability of each fault by the degree-``len(pl)`` solution space.
 
     ``weak[a]``: decoupling fault ``faults[a]`` as well lowers the solution-space
@@ -849,14 +916,19 @@ def detect_flags(P: DecouplingPencil, pl, faults, lams, tol: TolerancePolicy, ba
     space = pole_free(space) if space is not None else None
     if space is None and (base_dim is None or lams):
         space = P.space(eta)
-    base = space.dim if base_dim is None else base_dim
+    if base_dim is not None:
+        base = base_dim
+    elif space is not None:
+        base = space.dim
+    else:  # not reached: the space is computed above when base_dim is None
+        raise ValueError("detect_flags needs base_dim or a solution space")
     weak = np.zeros(len(faults), dtype=bool)
     strong = np.zeros((len(faults), len(lams)), dtype=bool)
     if base == 0:
         return weak, strong
     # rank rule of the strong test: reference ||[M0, scale N0]||, the size of the problem
     # as it was posed on the polynomial coefficients (eta + 2 pencils high)
-    ref = np.linalg.norm(np.hstack([P.M0, P.N0 * P.scale]), 2) if P.M0.size else 0.0
+    ref = float(np.linalg.norm(np.hstack([P.M0, P.N0 * P.scale]), 2)) if P.M0.size else 0.0
     r, k = P.M0.shape
     for a, j in enumerate(faults):
         if weak_test:
@@ -875,6 +947,7 @@ def detect_flags(P: DecouplingPencil, pl, faults, lams, tol: TolerancePolicy, ba
                 size = max((eta + 2) * k + nex, (eta + 1) * r)
                 strong[a, kk] = space.constraint_is_active(b, lam, tol, ref, size)
             else:
+                assert space is not None  # computed above whenever there are frequencies
                 ex = poly_constraint(b, lam, eta, P.scale)
                 strong[a, kk] = constraint_is_active(space, P.M0, P.N0, ex, tol)
     return weak, strong

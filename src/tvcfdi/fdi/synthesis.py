@@ -30,9 +30,12 @@ used for the verification in :mod:`tvcfdi.fdi.performance` (shared with
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
+from typing import Any, NoReturn
 
 import control as ct
 import numpy as np
+import numpy.typing as npt
 
 from tvcfdi.lti.nullspace import (
     StateNullspace,
@@ -49,11 +52,12 @@ from tvcfdi.lti.tolerance import TolerancePolicy, default_rtol
 
 from .errors import FDIInfeasibleError, FDINumericalError, FDISynthesisError
 from .model import FDIModel
-from .objects import FDIFilter, FDIFilterIF, SynthesisInfo
+from .objects import FDIFilter, FDIFilterIF, Realization, SynthesisInfo
 from .options import DEFAULTS, FDIOptions
 from .pencils import (
     DecouplingPencil,
     PreparedModel,
+    TimeStep,
     basis_degrees,
     check_poles,
     decoupling_pencil,
@@ -63,7 +67,7 @@ from .pencils import (
     pole_list,
     prepare,
 )
-from .performance import fdisspec, fditspec, strong_gains
+from .performance import Frequencies, fdisspec, fditspec, strong_gains
 from .selection import (
     MIN_RELATIVE_RESPONSE,
     best_gain,
@@ -103,7 +107,7 @@ POLISH_MAX_CORRECTION = 1e-6
 DENSE_POLISH_MAX = 400
 
 
-def _freqs(fd_freq) -> list[float]:
+def _freqs(fd_freq: Frequencies | None) -> list[float]:
     if fd_freq is None:
         return []
     return [float(w) for w in np.atleast_1d(fd_freq)]
@@ -114,19 +118,20 @@ def _design(
     dec_f: list[int],
     det_f: list[int],
     *,
-    sdeg,
-    smarg,
-    poles,
-    rdim,
-    nullspace,
-    minimal,
-    fd_freq,
-    fd_tol,
-    fd_gain_tol,
+    sdeg: float | None,
+    smarg: float | None,
+    poles: npt.ArrayLike | None,
+    rdim: int | None,
+    nullspace: bool,
+    minimal: bool,
+    fd_freq: Frequencies | None,
+    fd_tol: float,
+    fd_gain_tol: float,
     tol: TolerancePolicy,
-    simple=False,
-    hdesign=None,
-):
+    simple: bool = False,
+    hdesign: np.ndarray | None = None,
+) -> tuple[Realization, Realization, list[int], Any, float,
+           tuple[Realization, Realization]]:
     dec = pr.idd + [pr.ifa[j] for j in dec_f]
     P = decoupling_pencil(pr, dec, nullspace, tol)
     M0, N0, Tq = P.M0, P.N0, P.Tq
@@ -309,7 +314,9 @@ def _design(
     return (Aq_m, Bq_m, Cq_m, Dq_m), (Ar_m, Br_m, Cr_m, Dr_m), degs, h, tcond, ref
 
 
-def _realized_space(P: DecouplingPencil, eta: int, poles, sdeg, smarg, dt):
+def _realized_space(P: DecouplingPencil, eta: int, poles: npt.ArrayLike | None,
+                    sdeg: float | None, smarg: float | None, dt: TimeStep
+                    ) -> tuple[Any, list[complex]]:
     """The degree-``eta`` solution space realised with the filter poles, and those poles.
 
     Without requested poles a state-space (high-degree) space keeps the stable poles of its
@@ -360,7 +367,7 @@ def _hdesign_verdict(bad: tuple[int, str] | None, space: str, fnames: list[str])
                              f"'{fnames[j]}' ({why})", faults=[fnames[j]])
 
 
-def _as_hdesign(h, rdim) -> np.ndarray | None:
+def _as_hdesign(h: npt.ArrayLike | None, rdim: int | None) -> np.ndarray | None:
     """Validate one design matrix: a real 2-D array (a 1-D one is one row) of full row rank,
     with ``rdim`` rows if ``rdim`` is given; ``None`` passes."""
     if h is None:
@@ -380,7 +387,7 @@ def _as_hdesign(h, rdim) -> np.ndarray | None:
     return H
 
 
-def _as_rdim(rdim) -> int | None:
+def _as_rdim(rdim: object) -> int | None:
     """Validate ``rdim``: ``None`` or a positive integer."""
     if rdim is None:
         return None
@@ -389,7 +396,7 @@ def _as_rdim(rdim) -> int | None:
     return int(rdim)
 
 
-def _per_row(value, nb: int, name: str) -> list:
+def _per_row(value: object, nb: int, name: str) -> list[int | None]:
     """``rdim`` of :func:`efdisyn`: ``None``, one positive integer for every row, or a
     sequence of one per row (``None`` entries allowed); ``ValueError`` otherwise."""
     if value is None or isinstance(value, int | np.integer) and not isinstance(value, bool):
@@ -400,7 +407,7 @@ def _per_row(value, nb: int, name: str) -> list:
     return [_as_rdim(v) for v in vals]
 
 
-def _per_row_hdesign(hdesign, nb: int) -> list:
+def _per_row_hdesign(hdesign: object, nb: int) -> list[Any]:
     """``hdesign`` of :func:`efdisyn`: ``None``, one 2-D ``ndarray`` for every row, or a
     list/tuple of one entry per row (each ``None`` or array_like; validated by row)."""
     if hdesign is None:
@@ -450,21 +457,22 @@ def _residual_sign(A: np.ndarray, B: np.ndarray, c: np.ndarray, d: np.ndarray,
     return 1.0
 
 
-def _stabilizing_pole(eta: int, poles, sdeg, dt) -> float:
+def _stabilizing_pole(eta: int, poles: npt.ArrayLike | None, sdeg: float | None,
+                      dt: TimeStep) -> float:
     """Pole given to the modes moved by :func:`_stabilize_rows`: the next one of the pole list
     after the filter's own ``eta`` (``sdeg``, else the last real requested pole, else the
     default stability degree), real part only."""
     return float(np.real(pole_list(eta + 1, poles, sdeg, dt)[-1]))
 
 
-def _margin(A, ref: float, tol: TolerancePolicy) -> float:
+def _margin(A: np.ndarray, ref: float, tol: TolerancePolicy) -> float:
     """Distance from the boundary below which a pole counts as on it (the rank rule's
     threshold relative to ``ref``, the norm of the whole joint realisation)."""
     return tol.threshold(max(ref, float(np.linalg.norm(A, 2)) if A.size else 0.0),
                          max(A.shape[0], 1))
 
 
-def _outside(A, dt, thr: float) -> np.ndarray:
+def _outside(A: np.ndarray, dt: TimeStep, thr: float) -> np.ndarray:
     """Eigenvalues of ``A`` strictly outside the stability boundary (by more than ``thr``)."""
     ev = np.linalg.eigvals(A) if A.shape[0] else np.zeros(0, dtype=complex)
     if is_discrete(dt):
@@ -472,7 +480,9 @@ def _outside(A, dt, thr: float) -> np.ndarray:
     return ev[ev.real > thr]
 
 
-def _stabilize_rows(A, B, C, D, nq: int, tol: TolerancePolicy, dt, target: float):
+def _stabilize_rows(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, nq: int,
+                    tol: TolerancePolicy, dt: TimeStep, target: float
+                    ) -> tuple[Realization, Realization, list[Realization | None]] | None:
     """Left coprime factor of every row of the joint realisation ``[Q R] = (A, B, C, D)``.
 
     ``B``/``D`` columns: the ``nq`` inputs of ``Q`` then those of ``R``. For each row whose
@@ -487,7 +497,9 @@ def _stabilize_rows(A, B, C, D, nq: int, tol: TolerancePolicy, dt, target: float
     ``m_k`` (``None`` for a row left alone).
     """
     ref = float(np.linalg.norm(A, 2)) if A.size else 0.0
-    rows, factors, changed = [], [], False
+    rows: list[Realization] = []
+    factors: list[Realization | None] = []
+    changed = False
     for k in range(C.shape[0]):
         Am, Bm, Cm, Dm = minimal_part(A, B, C[[k]], D[[k]], tol)
         thr = _margin(Am, ref, tol)
@@ -516,7 +528,7 @@ def _stabilize_rows(A, B, C, D, nq: int, tol: TolerancePolicy, dt, target: float
     return Q, R, factors
 
 
-def _fold_factor(wref, factors):
+def _fold_factor(wref: Realization, factors: Sequence[Realization | None]) -> Realization:
     """The reference rows ``wref`` (pencil coordinates) premultiplied by the row factors."""
     Aw, Bw, Cw, Dw = wref
     nw = Aw.shape[0]
@@ -534,7 +546,7 @@ def _fold_factor(wref, factors):
     return _stack_single_rows(blocks, Bw.shape[1])
 
 
-def _stack_single_rows(rows, n_in: int):
+def _stack_single_rows(rows: Sequence[Realization], n_in: int) -> Realization:
     """One realisation of single-output rows ``(A_k, B_k, C_k, D_k)`` side by side: ``A``
     block diagonal, ``B`` and ``D`` stacked, row ``k`` of ``C`` reading block ``k``."""
     nx = [r[0].shape[0] for r in rows]
@@ -549,7 +561,8 @@ def _stack_single_rows(rows, n_in: int):
     return A, B, C, np.vstack([r[3] for r in rows])
 
 
-def _polish(A, B, C, D, M0, N0, steps: int = 2):
+def _polish(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, M0: np.ndarray,
+            N0: np.ndarray, steps: int = 2) -> tuple[np.ndarray, np.ndarray]:
     """Least-squares projection of the rows ``w = C (sI - A)^{-1} B + D`` onto ``w S = 0``.
 
     For fixed ``(A, C)`` the conditions ``w(s)(M0 - s N0) = 0`` are linear in
@@ -607,12 +620,14 @@ def _polish(A, B, C, D, M0, N0, steps: int = 2):
     x = refine_toward_null(T, x0 / w, u, sv, vt, steps) * w
     Bn, Dn = eq.rows(x)
     for new, old in ((Bn, B), (Dn, D)):
-        if np.linalg.norm(new - old) > POLISH_MAX_CORRECTION * max(np.linalg.norm(old), 1e-300):
+        if np.linalg.norm(new - old) > POLISH_MAX_CORRECTION * max(float(np.linalg.norm(old)),
+                                                                   1e-300):
             return B, D
     return Bn, Dn
 
 
-def _polish_dense(A, B, C, D, M0, N0, steps: int = 2):
+def _polish_dense(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, M0: np.ndarray,
+                  N0: np.ndarray, steps: int = 2) -> tuple[np.ndarray, np.ndarray]:
     """Least-squares projection of the rows ``w = C (sI - A)^{-1} B + D`` onto ``w S = 0``.
 
     For fixed ``(A, C)`` the conditions ``w(s)(M0 - s N0) = 0`` are linear in
@@ -655,8 +670,10 @@ def _polish_dense(A, B, C, D, M0, N0, steps: int = 2):
     return x[: n * r].reshape(n, r), x[n * r:].reshape(q, r)
 
 
-def _explain_infeasible(P: DecouplingPencil, det_f, freqs, lams, fnames, tol, degs, poles, sdeg,
-                        fd_gain_tol):
+def _explain_infeasible(P: DecouplingPencil, det_f: Sequence[int], freqs: Sequence[float],
+                        lams: Sequence[complex], fnames: Sequence[str], tol: TolerancePolicy,
+                        degs: Sequence[int], poles: npt.ArrayLike | None, sdeg: float | None,
+                        fd_gain_tol: float) -> NoReturn:
     """Raise the typed failure that names the failing fault/frequency.
 
     :class:`FDIInfeasibleError` when the plant decides it (rank conditions, a pole of
@@ -726,7 +743,8 @@ def _explain_infeasible(P: DecouplingPencil, det_f, freqs, lams, fnames, tol, de
     for h in candidates(fault_blocks(V, Sv, det_f), sol.dim, 1):
         per = []
         for j in det_f:
-            nj = np.linalg.norm(h @ V[:, j, :]) / max(np.linalg.norm(V[:, j, :]), 1e-300)
+            nj = float(np.linalg.norm(h @ V[:, j, :])) / max(float(np.linalg.norm(V[:, j, :])),
+                                                             1e-300)
             gj = best_gain(h, Sv, peak_fn(ref, h, P), j) if lams else np.inf
             per.append((min(nj / MIN_RELATIVE_RESPONSE, gj / fd_gain_tol), j, nj, gj))
         worst = min(per)
@@ -752,7 +770,8 @@ def _explain_infeasible(P: DecouplingPencil, det_f, freqs, lams, fnames, tol, de
     )
 
 
-def _check_decoupling(model: FDIModel, Qm, dec_cols: list[int], tol_rel=DECOUPLING_TOL):
+def _check_decoupling(model: FDIModel, Qm: Realization, dec_cols: list[int],
+                      tol_rel: float = DECOUPLING_TOL) -> float:
     """Verify ``Q(lam) [G_x; I_u or 0](lam) = 0`` for x in [u, d, f_dec] at test points."""
     A, B, C, D = model.matrices()
     AQ, BQ, CQ, DQ = Qm
@@ -765,7 +784,8 @@ def _check_decoupling(model: FDIModel, Qm, dec_cols: list[int], tol_rel=DECOUPLI
         G = eval_ss(A, B[:, cols], C, D[:, cols], lam)
         Ge = np.vstack([G, np.hstack([np.eye(mu), np.zeros((mu, len(dec_cols)))])])
         Q = eval_ss(AQ, BQ, CQ, DQ, lam)
-        err = np.linalg.norm(Q @ Ge) / max(np.linalg.norm(Q) * np.linalg.norm(Ge), 1e-300)
+        err = float(np.linalg.norm(Q @ Ge)) / max(
+            float(np.linalg.norm(Q) * np.linalg.norm(Ge)), 1e-300)
         worst = max(worst, err)
     if worst > tol_rel:
         raise FDINumericalError(
@@ -774,7 +794,8 @@ def _check_decoupling(model: FDIModel, Qm, dec_cols: list[int], tol_rel=DECOUPLI
     return worst
 
 
-def _reference_gains(model: FDIModel, pr: PreparedModel, Qm):
+def _reference_gains(model: FDIModel, pr: PreparedModel, Qm: Realization
+                     ) -> tuple[np.ndarray, np.ndarray]:
     """``||Q_s,i(lam)|| * ||diag(1/row_scale) G_fj(lam)||`` at the test points."""
     A, B, C, D = model.matrices()
     pts = plant_points(A, model.sys.dt)
@@ -782,12 +803,13 @@ def _reference_gains(model: FDIModel, pr: PreparedModel, Qm):
     out = np.zeros((pts.size, Qm[2].shape[0], len(model.faults)))
     for k, lam in enumerate(pts):
         Gf = eval_ss(A, B[:, model.faults], C, D[:, model.faults], lam) / pr.row_scale[:, None]
-        qn = np.linalg.norm(eval_ss(*Qm, lam) * sq, axis=1)
+        qn = np.linalg.norm(eval_ss(Qm[0], Qm[1], Qm[2], Qm[3], lam) * sq, axis=1)
         out[k] = qn[:, None] * np.linalg.norm(Gf, axis=0)[None, :]
     return pts, out
 
 
-def _make_objects(model: FDIModel, Qm, Rm, k: int):
+def _make_objects(model: FDIModel, Qm: Realization, Rm: Realization, k: int
+                  ) -> tuple[FDIFilter, FDIFilterIF]:
     pr_out = list(model.sys.output_labels)
     un = [model.sys.input_labels[i] for i in model.controls]
     dt = model.sys.dt
@@ -807,7 +829,8 @@ def _make_objects(model: FDIModel, Qm, Rm, k: int):
     return FDIFilter(sys=Qs, outputs_y=pr_out, inputs_u=un), R
 
 
-def _run(model, dec_f, det_f, k, opts):
+def _run(model: FDIModel, dec_f: list[int], det_f: list[int], k: int, opts: dict[str, Any]
+         ) -> tuple[FDIFilter, FDIFilterIF, SynthesisInfo]:
     if opts["poles"] is not None:
         observable_pair(list(np.atleast_1d(opts["poles"])))  # validates conjugate pairs
 
@@ -871,7 +894,7 @@ SYNTHESIS_OPTIONS = dict(sdeg=None, smarg=None, poles=None, rdim=None, hdesign=N
                          nullspace=True, simple=False, minimal=True, **DEFAULTS.as_dict())
 
 
-def _opts(options: dict, unknown: dict) -> dict:
+def _opts(options: dict[str, Any], unknown: dict[str, Any]) -> dict[str, Any]:
     """The options of one call (its keyword arguments); an unknown name raises ``TypeError``."""
     bad = sorted(unknown)
     if bad:
@@ -881,10 +904,13 @@ def _opts(options: dict, unknown: dict) -> dict:
 
 
 @single_blas_thread
-def efdsyn(sysf: FDIModel, *, sdeg=None, smarg=None, poles=None, rdim=None, hdesign=None,
-           nullspace=True, simple=False, minimal=True, fd_freq=DEFAULTS.fd_freq,
-           fd_tol=DEFAULTS.fd_tol, fd_gain_tol=DEFAULTS.fd_gain_tol, atol=DEFAULTS.atol,
-           rtol=DEFAULTS.rtol, **unknown):
+def efdsyn(sysf: FDIModel, *, sdeg: float | None = None, smarg: float | None = None,
+           poles: npt.ArrayLike | None = None, rdim: int | None = None,
+           hdesign: npt.ArrayLike | None = None, nullspace: bool = True, simple: bool = False,
+           minimal: bool = True, fd_freq: Frequencies | None = DEFAULTS.fd_freq,
+           fd_tol: float = DEFAULTS.fd_tol, fd_gain_tol: float = DEFAULTS.fd_gain_tol,
+           atol: float = DEFAULTS.atol, rtol: float | None = DEFAULTS.rtol,
+           **unknown: Any) -> tuple[FDIFilter, FDIFilterIF, SynthesisInfo]:
     """Exact fault detection filter (complete detection of all faults).
 
     Parameters
@@ -979,10 +1005,14 @@ def efdsyn(sysf: FDIModel, *, sdeg=None, smarg=None, poles=None, rdim=None, hdes
 
 
 @single_blas_thread
-def efdisyn(sysf: FDIModel, SFDI=None, *, sdeg=None, smarg=None, poles=None, rdim=None,
-            hdesign=None, nullspace=True, simple=False, minimal=True, fd_freq=DEFAULTS.fd_freq,
-            fd_tol=DEFAULTS.fd_tol, fd_gain_tol=DEFAULTS.fd_gain_tol, atol=DEFAULTS.atol,
-            rtol=DEFAULTS.rtol, **unknown):
+def efdisyn(sysf: FDIModel, SFDI: npt.ArrayLike | None = None, *, sdeg: float | None = None,
+            smarg: float | None = None, poles: npt.ArrayLike | None = None,
+            rdim: int | Sequence[int | None] | None = None, hdesign: Any = None,
+            nullspace: bool = True, simple: bool = False, minimal: bool = True,
+            fd_freq: Frequencies | None = DEFAULTS.fd_freq, fd_tol: float = DEFAULTS.fd_tol,
+            fd_gain_tol: float = DEFAULTS.fd_gain_tol, atol: float = DEFAULTS.atol,
+            rtol: float | None = DEFAULTS.rtol, **unknown: Any
+            ) -> tuple[list[FDIFilter], list[FDIFilterIF], list[SynthesisInfo]]:
     """Bank of exact fault detection and isolation filters, one per row of ``SFDI``.
 
     Row ``i`` of ``SFDI`` (0/1, one column per fault) requests a filter
