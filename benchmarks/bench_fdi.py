@@ -146,7 +146,7 @@ def test_bench_fdigenspec_cs1_weak(benchmark, cs1):
 def test_bench_fdigenspec_cs1_strong(benchmark, cs1):
     S = benchmark.pedantic(fdigenspec, args=(cs1,), kwargs=dict(fd_freq=0.0, fd_gain_tol=1e-3),
                            rounds=3, iterations=1)
-    assert S.shape == (54, 8)  # 53 before the state-space route of degrees > 3 (docs/fdi.md)
+    assert S.shape == (55, 8)  # 53 (monomial spaces), 54 (before weak-structure directions)
 
 
 @pytest.mark.benchmark(group="fdigenspec-cs1")
