@@ -33,14 +33,16 @@ from typing import TypeAlias
 
 import numpy as np
 
+from tvcfdi.runtime.kernels import PAIRWISE_BLOCK, PAIRWISE_UNROLL
+
 __all__ = ["SumTree", "numpy_sum_tree", "pairwise_blocks", "prune", "render", "sqrt_cutoff"]
 
 #: A leaf is a term index; a node ``(left, right)`` is ``fl(left + right)``.
 SumTree: TypeAlias = "int | tuple[SumTree, SumTree]"
 
-#: numpy's unroll factor and block size of its pairwise summation.
-_UNROLL = 8
-_BLOCK = 128
+#: numpy's unroll factor and block size of its pairwise summation (the compiled evaluator's).
+_UNROLL = PAIRWISE_UNROLL
+_BLOCK = PAIRWISE_BLOCK
 
 
 def _pairwise(lo: int, n: int) -> SumTree:

@@ -69,7 +69,7 @@ __all__ = [
     "isolate_index", "monitor_run", "tree_dot", "tree_sum", "decision_step_none",
     "decision_step_lowpass", "decision_step_rms", "decision_step_rms_wide", "decision_variant",
     "VARIANT_NONE", "VARIANT_LOWPASS", "VARIANT_RMS", "VARIANT_RMS_WIDE", "NARROW",
-    "monitor_rows",
+    "monitor_rows", "PAIRWISE_UNROLL", "PAIRWISE_BLOCK",
 ]
 
 #: Evaluation filter codes (``cfg[C_FILTER]``).
@@ -90,10 +90,14 @@ C_THRESHOLDS = 5
 ISOLATE_UNISOLABLE = -1
 ISOLATE_NONE = -2
 
-# numpy's pairwise summation (``pairwise_sum`` in numpy's loops_utils.h.src): a plain sum below
-# 8 terms, 8 interleaved accumulators up to 128 terms, halving (to a multiple of 8) above.
-_UNROLL = 8
-_BLOCK = 128
+#: numpy's pairwise summation (``pairwise_sum`` in numpy's loops_utils.h.src): a plain sum below
+#: ``PAIRWISE_UNROLL`` terms, that many interleaved accumulators up to ``PAIRWISE_BLOCK`` terms,
+#: halving (to a multiple of ``PAIRWISE_UNROLL``) above. The simulator's batched bank and the
+#: C generator's sum trees follow the same constants.
+PAIRWISE_UNROLL = 8
+PAIRWISE_BLOCK = 128
+_UNROLL = PAIRWISE_UNROLL
+_BLOCK = PAIRWISE_BLOCK
 #: The widest bank (``n_x + n_z``) of :func:`generator_step_narrow`, the longest RMS window of
 #: :func:`decision_step_rms`: numpy's one-block pairwise sum.
 NARROW = _BLOCK

@@ -193,7 +193,7 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
     # a narrow bank with the decision filter "none" or "lowpass": every run's sample at once
     # (_bank_rows_narrow), its arrays with the runs innermost
     batched_bank = False
-    if fdi_on and n_v < fdi._UNROLL:
+    if fdi_on and n_v < fdi.PAIRWISE_UNROLL:
         variant = fdi.decision_variant(cfg)
         batched_bank = variant == fdi.VARIANT_NONE or variant == fdi.VARIANT_LOWPASS
     V = np.zeros((n_v, n_runs))
