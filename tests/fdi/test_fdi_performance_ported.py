@@ -227,6 +227,16 @@ def test_unsupported_improper_entries_are_refused():
         fdisspec(Gf, 0.0)
 
 
+def test_improper_plants_are_refused_by_fdimodset():
+    # issue 10, item 8: an improper (descriptor) plant is refused with a clear error, not the
+    # conversion's; a proper one with the same denominator passes
+    from tvcfdi.fdi import fdimodset
+
+    with pytest.raises(ValueError, match="only proper systems are supported"):
+        fdimodset(tf([[([1, 0, 1], [1, 1])]]), controls=[0])
+    assert fdimodset(tf([[([1, 0], [1, 1])]]), controls=[0]).sys.nstates == 1
+
+
 # --------------------------------------------------------------------------------------
 # the rss cases: R = fdIFeval(Q, sysf1) with sysf1 = fdimodset(rss(3,1,6,stable=true),
 # c = 1:2, d = 3, f = 4:5, n = 6, aux = 2:6) and Q = FDFilter(rss(3,1,3,stable=true),1,2)

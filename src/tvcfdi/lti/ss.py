@@ -41,11 +41,22 @@ def as_ss(sys: System) -> ct.StateSpace:
     >>> import control as ct
     >>> as_ss(ct.tf([1], [1, 1])).nstates
     1
+
+    Raises
+    ------
+    ValueError
+        For an improper transfer function (python-control has no descriptor realisation).
     """
     if isinstance(sys, ct.StateSpace):
         return sys
     if isinstance(sys, ct.TransferFunction):
-        s = ct.ss(sys)
+        try:
+            s = ct.ss(sys)
+        except ValueError as exc:
+            # python-control has no descriptor systems, so an improper plant has no realisation
+            # to hand to the pencils; say so rather than let its conversion error surface
+            raise ValueError(f"only proper systems are supported (no descriptor/improper plants): "
+                             f"{exc}") from None
         A, B, C, D = minreal(s.A, s.B, s.C, s.D)
         return ct.ss(A, B, C, D, sys.dt, inputs=sys.input_labels, outputs=sys.output_labels)
     raise TypeError(f"expected control.StateSpace or TransferFunction, got {type(sys).__name__}")
