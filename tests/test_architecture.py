@@ -1,8 +1,8 @@
 """The import structure of ``src/tvcfdi``, checked statically from the source (no imports).
 
 Layers, lowest first: lti <- fdi <- tvc <- acc <- sim <- cli, with runtime beside fdi (it may
-use neither fdi nor lti). ``tvcfdi`` (the root ``__init__``) and ``tvcfdi.errors`` are base
-modules every layer may import; they import no other tvcfdi module.
+use neither fdi nor lti). ``tvcfdi`` (the root ``__init__``), ``tvcfdi.errors`` and
+``tvcfdi.transfer`` are base modules every layer may import; they import no other tvcfdi module.
 
 How the checker reads the tree
 ------------------------------
@@ -82,7 +82,9 @@ FORBIDDEN: dict[str, tuple[str, ...]] = {
 }
 TOP = "tvcfdi.cli"  # nothing outside it may import it
 ENTRY_POINTS = ("tvcfdi.__main__",)  # `python -m tvcfdi`: part of the command line
-BASE_MODULES = ("tvcfdi", "tvcfdi.errors")  # anyone may import them; they import no tvcfdi module
+# anyone may import them; they import no tvcfdi module (transfer: the one structure rule that
+# fdi and runtime share)
+BASE_MODULES = ("tvcfdi", "tvcfdi.errors", "tvcfdi.transfer")
 
 # Private names a module may take from another: none (the last ones, fdi.analysis borrowing from
 # fdi.synthesis, went with issue 10). Entries would be (importer, providing module, name).

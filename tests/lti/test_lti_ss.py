@@ -81,6 +81,8 @@ MODULES = [
     "tvcfdi.fdi.pencils",
     "tvcfdi.fdi.performance",
     "tvcfdi.fdi.selection",
+    "tvcfdi.transfer",
+    "tvcfdi.runtime.structure",
 ]
 
 

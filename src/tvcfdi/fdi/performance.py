@@ -34,10 +34,9 @@ from tvcfdi.lti.ss import (
     freq_point,
     hinfnorm,
     minimal_part,
-    sample_points,
 )
 from tvcfdi.lti.threads import single_blas_thread
-from tvcfdi.lti.tolerance import EPS
+from tvcfdi.transfer import entry_sizes, structure_rows
 
 from .objects import FDIFilterIF
 from .options import DEFAULTS
@@ -81,19 +80,9 @@ def _column(s: ct.StateSpace, j: int) -> Realization:
             np.asarray(s.D, dtype=float)[:, [j]])
 
 
-def _sizes(s: ct.StateSpace) -> np.ndarray:
-    """``max_k |R_ij(lam_k)|`` over the test points of :func:`tvcfdi.lti.ss.sample_points`.
-
-    The points lie on the system's own frequency scale, off the imaginary axis and
-    away from every eigenvalue of the realisation, so the sizes are finite for
-    poles on the axis too, and an entry that is not identically zero has a nonzero
-    size (a rational function vanishes at finitely many points).
-    """
+def _matrices(s: ct.StateSpace) -> Realization:
     A, B, C, D = (np.asarray(x, dtype=float) for x in (s.A, s.B, s.C, s.D))
-    G = np.zeros(D.shape)
-    for lam in sample_points(A, s.dt):
-        G = np.maximum(G, np.abs(eval_ss(A, B, C, D, lam)))
-    return G
+    return A, B, C, D
 
 
 def _lam(w: float, dt: float | bool | None) -> complex:
@@ -119,7 +108,7 @@ def fditspec(R: FaultChannels, fd_tol: float = DEFAULTS.fd_tol, *, block: bool =
     without reference gains) the transfer function itself is judged: with
     ``g_ij = max_k |R_ij(lam_k)|`` at five complex points on its frequency scale,
     off the imaginary axis and away from its poles
-    (:func:`tvcfdi.lti.ss.sample_points`), entry ``(i, j)`` is nonzero when
+    (:func:`tvcfdi.transfer.sample_points`), entry ``(i, j)`` is nonzero when
     ``g_ij > fd_tol * max_l g_il`` (the row's largest entry; for an
     :class:`FDIFilterIF` the noise and aux columns count too), or
     ``g_ij > fd_tol`` if that row maximum is below ``1e3 eps``. Poles on the
@@ -157,15 +146,13 @@ def fditspec(R: FaultChannels, fd_tol: float = DEFAULTS.fd_tol, *, block: bool =
             ratio = np.maximum(ratio, r)
         W = ratio > fd_tol
     else:
+        # the one rule for a plain transfer function (tvcfdi.transfer, shared with the
+        # filter-file check); an internal form's rows are referred to all its inputs
+        ref = None
         if isinstance(R, FDIFilterIF):
-            full = _sizes(R.sys)
-            G = full[:, list(R.faults)]
+            full = entry_sizes(*_matrices(R.sys), R.sys.dt)
             ref = full.max(axis=1) if full.size else np.zeros(s.noutputs)
-        else:
-            G = _sizes(s)
-            ref = G.max(axis=1) if G.size else np.zeros(s.noutputs)
-        ref = np.where(ref > 1e3 * EPS, ref, 1.0)
-        W = G > fd_tol * ref[:, None]
+        W = structure_rows(*_matrices(s), s.dt, fd_tol, ref=ref)
     return np.asarray(W.any(axis=0, keepdims=True) if block else W)
 
 

@@ -9,7 +9,6 @@ placement through :func:`control.place_varga`).
 from __future__ import annotations
 
 import warnings
-from collections.abc import Iterable
 from typing import TypeAlias
 
 import control as ct
@@ -18,7 +17,14 @@ import numpy.typing as npt
 import scipy.linalg as sla
 import slycot
 
-from .tolerance import EPS, TolerancePolicy
+# evaluation, frequency scale and test points live in the base module so that the runtime layer's
+# structure check uses the same ones (re-exported here: they are part of this module's API)
+from tvcfdi.transfer import eval_ss as eval_ss
+from tvcfdi.transfer import freq_scale as freq_scale
+from tvcfdi.transfer import is_discrete
+from tvcfdi.transfer import sample_points as sample_points
+
+from .tolerance import TolerancePolicy
 
 #: A python-control system, as the conversions accept it.
 System: TypeAlias = "ct.StateSpace | ct.TransferFunction"
@@ -133,28 +139,6 @@ def balance(
         n, Bp.shape[1], Cp.shape[0], 0.0, A.copy(), Bp.copy(), Cp.copy(), job="A"
     )
     return As, Bs[:, :m], Cs[:p, :], scale
-
-
-def eval_ss(
-    A: npt.ArrayLike, B: npt.ArrayLike, C: npt.ArrayLike, D: npt.ArrayLike, lam: complex
-) -> np.ndarray:
-    """Evaluate ``C (lam I - A)^{-1} B + D`` (complex).
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> complex(eval_ss(np.array([[-1.0]]), np.array([[1.0]]), np.array([[1.0]]),
-    ...                 np.array([[0.0]]), 0.0)[0, 0])
-    (1+0j)
-    """
-    A = np.atleast_2d(np.asarray(A, dtype=float))
-    D = np.atleast_2d(np.asarray(D))
-    n = A.shape[0] if A.size else 0
-    if n == 0:
-        return D.astype(complex)
-    B = np.asarray(B).reshape(n, -1)
-    C = np.asarray(C).reshape(-1, n)
-    return C @ np.linalg.solve(lam * np.eye(n) - A, B) + D
 
 
 def freq_point(freq: float, dt: TimeStep) -> complex:
@@ -370,67 +354,7 @@ def hinfminus(sys: System, freqs: npt.ArrayLike | None = None, npts: int = 400) 
 BOUNDARY_SHIFT = 0.1
 
 
-def _discrete(dt: TimeStep) -> bool:
-    return not (dt is None or dt == 0 or dt is False)
-
-
-def freq_scale(A: npt.ArrayLike, dt: TimeStep = 0, ref: float | None = None) -> float:
-    """Frequency scale of a state matrix: geometric mean of its nonzero ``|eig|``.
-
-    Eigenvalues below ``sqrt(eps) ref`` count as zero (a computed zero eigenvalue is
-    of the size of the rounding, ``eps^(1/k) ref`` for multiplicity ``k``, and must not
-    drag the mean down); ``ref`` is the norm of the realisation ``A`` was reduced from
-    (default ``||A||``). 1 when ``A`` has no nonzero eigenvalue, and 1 in discrete time
-    (rad/sample).
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> round(freq_scale(np.diag([-1.0, -100.0])), 12), freq_scale(np.zeros((2, 2)))
-    (10.0, 1.0)
-    """
-    A = np.atleast_2d(np.asarray(A, dtype=float))
-    if _discrete(dt) or A.size == 0:
-        return 1.0
-    ev = np.abs(np.linalg.eigvals(A))
-    ref = float(np.linalg.norm(A, 2)) if ref is None else float(ref)
-    ev = ev[ev > np.sqrt(EPS) * max(ref, np.finfo(float).tiny)]
-    return float(np.exp(np.mean(np.log(ev)))) if ev.size else 1.0
-
-
-def sample_points(
-    A: npt.ArrayLike, dt: TimeStep = 0, ks: Iterable[int] = range(-2, 3)
-) -> np.ndarray:
-    """Fixed complex test points on the frequency scale of ``A``, away from its eigenvalues.
-
-    Continuous time: ``(0.37 + 1j) wc 10^k``, ``wc = freq_scale(A)``; discrete time:
-    ``0.5 e^{j(0.3 + 0.7k)}``. A point closer than ``0.1 |lam|`` to an eigenvalue is
-    turned about the origin (by 0.3 rad steps) until it is not, so that no value is
-    inflated by a nearby pole. None lies on the imaginary axis / unit circle, where
-    poles on the stability boundary are.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> pts = sample_points(np.array([[0.0]]))
-    >>> pts.size, bool(np.all(pts.real > 0))
-    (5, True)
-    """
-    A = np.atleast_2d(np.asarray(A, dtype=float))
-    ev = np.linalg.eigvals(A) if A.size else np.zeros(0, dtype=complex)
-    if _discrete(dt):
-        base = [0.5 * np.exp(1j * (0.3 + k * 0.7)) for k in ks]
-    else:
-        wc = freq_scale(A, dt)
-        base = [(0.37 + 1.0j) * wc * 10.0**k for k in ks]
-    out = []
-    for lam in base:
-        for t in range(12):
-            cand = lam * np.exp(0.3j * t * (-1) ** t)
-            if ev.size == 0 or np.min(np.abs(ev - cand)) >= 0.1 * abs(cand):
-                break
-        out.append(cand)
-    return np.array(out)
+_discrete = is_discrete
 
 
 def _unit(X: np.ndarray, axis: int) -> np.ndarray:

@@ -39,7 +39,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-EPS = float(np.finfo(float).eps)
+from tvcfdi.transfer import EPS as EPS
+from tvcfdi.transfer import STRUCTURE_TOL
 
 
 def default_rtol(size: int) -> float:
@@ -84,7 +85,7 @@ class TolerancePolicy:
 
     atol: float = 0.0
     rtol: float | None = None
-    fd_tol: float = 1e-4
+    fd_tol: float = STRUCTURE_TOL
 
     def threshold(self, ref: float, size: int) -> float:
         """Singular values at or below this value are treated as zero.

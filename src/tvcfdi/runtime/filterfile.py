@@ -237,8 +237,7 @@ def _semantic_problems(doc: FilterDocument, filters: Sequence[ResidualFilter],
     known = [j for j, f in enumerate(doc.faults) if f.sensor is not None]
     if known:
         columns = [measured.index(doc.faults[j].sensor) for j in known]  # type: ignore[arg-type]
-        produced = np.vstack([structure_of(r.continuous, columns, doc.sample_time)
-                              for r in filters])
+        produced = np.vstack([structure_of(r.continuous, columns) for r in filters])
         claimed = np.array(doc.structure_matrix, dtype=bool)[:, known]
         if not np.array_equal(produced, claimed):
             full = np.array(doc.structure_matrix, dtype=int)

@@ -1,7 +1,15 @@
-"""Which sensor each residual responds to: the structure rule of filter files and thresholds.
+"""Which sensor each residual responds to: the structure rule of filter files, and peak gains.
 
-One grid and one threshold (:data:`STRUCTURE_ZERO`) decide whether a filter entry is zero, for
-the filter-file check of a structure matrix and for the static-gain test of range thresholds.
+The filter-file check of a structure matrix (:func:`structure_of`) judges a filter's transfer
+function by the same rule as the FDI design layer's :func:`tvcfdi.fdi.fditspec` on a plain
+system, :func:`tvcfdi.transfer.structure_rows` (five complex test points on the filter's own
+frequency scale, an entry against its row's largest), with the threshold
+:data:`STRUCTURE_ZERO` instead of ``fd_tol``: a file's inputs carry physical units, so one
+valid row can weigh its inputs 1e4 apart (TVC case 2: ``omega_m`` in rad/s at 7.9e-5 of
+``y_a`` in m), which the design layer judges in equilibrated coordinates and a plain transfer
+function cannot. ``fditspec(sys, fd_tol=STRUCTURE_ZERO)`` gives what the check gives (tested).
+:func:`peak_gains` serves the static-gain test of range thresholds (a DC gain against the peak
+over the frequency band), a different question, with the same threshold.
 """
 
 from __future__ import annotations
@@ -13,11 +21,13 @@ import numpy as np
 
 from tvcfdi.runtime.arguments import BoolArray, FloatArray
 from tvcfdi.runtime.discretization import Matrices
+from tvcfdi.transfer import structure_rows
 
 __all__ = ["STRUCTURE_ZERO", "peak_gains", "structure_of"]
 
-#: A filter entry below this fraction of its row's largest fault response is round-off (the
-#: synthesis refines its null vectors to about 1e-16; see docs/fdi.md).
+#: A filter entry (or a static gain) below this fraction of its row's largest (of the residual's
+#: peak gain to that sensor) is round-off: the synthesis refines its null vectors to about 1e-16
+#: (docs/fdi.md), while valid entries of one row differ by the ratio of their units.
 STRUCTURE_ZERO = 1e-9
 
 
@@ -50,19 +60,19 @@ def peak_gains(continuous: Matrices, columns: Sequence[int], sample_time: float)
     return gains
 
 
-def structure_of(continuous: Matrices, columns: Sequence[int], sample_time: float
-                 ) -> BoolArray:
+def structure_of(continuous: Matrices, columns: Sequence[int]) -> BoolArray:
     """Which of the input ``columns`` each residual row responds to (its structure rows).
 
-    An entry counts when its :func:`peak_gains` entry exceeds :data:`STRUCTURE_ZERO` times the
-    row's largest over ``columns``.
+    The weak structure of the filter's continuous transfer function restricted to ``columns``
+    (:func:`tvcfdi.transfer.structure_rows`, the rule of :func:`tvcfdi.fdi.fditspec`, at the
+    threshold :data:`STRUCTURE_ZERO`).
 
     Examples
     --------
     >>> A, B = np.array([[-1.0]]), np.array([[1.0, 0.0]])
-    >>> structure_of((A, B, np.array([[1.0]]), np.zeros((1, 2))), [0, 1], 0.01).tolist()
+    >>> structure_of((A, B, np.array([[1.0]]), np.zeros((1, 2))), [0, 1]).tolist()
     [[True, False]]
     """
-    gains = peak_gains(continuous, columns, sample_time)
-    scale = gains.max(axis=1, keepdims=True)
-    return gains > STRUCTURE_ZERO * np.where(scale > 0, scale, 1.0)
+    A, B, C, D = continuous
+    cols = list(columns)
+    return structure_rows(A, B[:, cols], C, D[:, cols], fd_tol=STRUCTURE_ZERO)

@@ -35,6 +35,7 @@ from tvcfdi.runtime.filterfile import (
     save_bank,
 )
 from tvcfdi.runtime.filterfile import load_bank as load_generic_bank
+from tvcfdi.transfer import structure_rows
 from tvcfdi.tvc.model import CASES, SENSORS
 from tvcfdi.tvc.params import HASH_LABEL_LENGTH, HASH_SCHEME
 
@@ -148,9 +149,9 @@ def model_problems(bank: FilterBank, params: ParameterSet) -> list[Problem]:
     * decoupling: ``|Q_y G_u + Q_u| <= DECOUPLING_RTOL (||Q_y|| ||G_u|| + |Q_u|)`` and
       ``|Q_y G_d| <= DECOUPLING_RTOL ||Q_y|| ||G_d||`` at every frequency (2-norms over the
       outputs);
-    * structure: the faults whose gain ``|Q_y G_f|`` exceeds ``STRUCTURE_ZERO`` (the
-      generic filter-file structure rule, :mod:`tvcfdi.runtime.structure`) of the row's
-      largest somewhere on the grid are the ones of its structure-matrix row.
+    * structure: the faults that ``Q_y G_f`` responds to by the one structure rule
+      (:func:`tvcfdi.transfer.structure_rows`, at the generic filter-file check's threshold
+      ``STRUCTURE_ZERO``) are the ones of its structure-matrix row.
 
     Examples
     --------
@@ -186,7 +187,6 @@ model of callisto_class']
     for i, r in enumerate(bank.residuals):
         A, B, C, D = r.continuous
         worst_u = worst_d = 0.0
-        gains = np.zeros((r.n_outputs, len(bank.faults)))
         for w in grid:
             Q = _response(A, B, C, D, w)
             G = _response(Ap, Bp, Cp, Dp, w)
@@ -200,9 +200,6 @@ model of callisto_class']
             scale_d = size_q * np.linalg.norm(G[:, d])
             worst_u = max(worst_u, float(np.max(np.abs(Ru) / np.maximum(scale_u, 1e-300))))
             worst_d = max(worst_d, float(np.max(np.abs(Rd) / np.maximum(scale_d, 1e-300))))
-            for j, col in enumerate(fault_cols):
-                if col is not None:
-                    gains[:, j] = np.maximum(gains[:, j], np.abs(Qy @ G[:, col]))
         where = f"residuals[{i}]"
         for name, worst in ((CONTROL, worst_u), ("d", worst_d)):
             if worst > DECOUPLING_RTOL:
@@ -212,8 +209,15 @@ model of callisto_class']
                                         "designed for other parameters or another model"))
         known = [j for j, col in enumerate(fault_cols) if col is not None]
         if known and not any(p.field == where for p in problems):
-            scale = gains[:, known].max(axis=1, keepdims=True)
-            produced = gains[:, known] > STRUCTURE_ZERO * np.where(scale > 0, scale, 1.0)
+            # R_f = Q_y G_f in series, judged by the one structure rule (tvcfdi.transfer) at the
+            # filter-file check's threshold (physical units, see tvcfdi.runtime.structure)
+            cols = [fault_cols[j] for j in known]
+            By, Dy = B[:, :n_y], D[:, :n_y]
+            n_p, n_q = Ap.shape[0], A.shape[0]
+            Af = np.block([[Ap, np.zeros((n_p, n_q))], [By @ Cp, A]])
+            Bf = np.vstack([Bp[:, cols], By @ Dp[:, cols]])
+            produced = structure_rows(Af, Bf, np.hstack([Dy @ Cp, C]), Dy @ Dp[:, cols],
+                                      fd_tol=STRUCTURE_ZERO)
             claimed = bank.structure_matrix[row:row + r.n_outputs][:, known]
             if not np.array_equal(produced, claimed):
                 seen = [bank.faults[j] for j, on in zip(known, produced.any(axis=0), strict=True)
