@@ -839,6 +839,30 @@ def _constants(C, b):
             C[b, 41], C[b, 42], C[b, 43])
 
 
+@njit(cache=True, inline="always")  # in the batch loops' hot path
+def _substep_row(X, b, W, LOAD, C, h):
+    """Run ``b`` of a batched step by the scalar :func:`_substep` (stuck, events, backlash)."""
+    xn, mode, _ = _substep(_row8(X, b, 0), X[b, SLIP], W[b, BW_VD], W[b, BW_VQ], LOAD[b], C[b],
+                           h, False)
+    _put8(X, b, 0, xn)
+    X[b, SLIP] = mode
+
+
+@njit(cache=True, inline="always")  # in the batch loops' hot path
+def _end_slide_row(X, b, W, LOAD, C, h, d, xs, xn, w2, w3, w4):
+    """Run ``b`` of a batched step after its sliding RK4 step ``xs -> xn`` (stage speeds
+    ``w2..w4``): kept when no stage and not the end crosses zero, else the events from ``xs``
+    (as :func:`_substep` decides for one run)."""
+    if _stages_ok(d, w2, w3, w4) and d * xn[3] > 0.0:
+        _put8(X, b, 0, xn)
+        X[b, SLIP] = d
+    else:
+        xe, mode, _ = _events(xs, W[b, BW_VD], W[b, BW_VQ], LOAD[b], C[b], h, False, True, xn,
+                              _zero9(), w2, w3, w4)
+        _put8(X, b, 0, xe)
+        X[b, SLIP] = mode
+
+
 @njit(cache=True)
 def step_batch_prepared(X, V_D, V_Q, LOAD, C, h, n_sub, W):
     """:func:`step_prepared` for every run of a batch: ``X (n, N_STATES)`` in place, the
@@ -898,10 +922,7 @@ def step_batch_prepared(X, V_D, V_Q, LOAD, C, h, n_sub, W):
         for b in range(n):  # stage 4, the step's end, and the events
             path = W[b, BW_PATH]
             if path == _PATH_EVENTS:
-                xn, mode, _ = _substep(_row8(X, b, 0), X[b, SLIP], W[b, BW_VD], W[b, BW_VQ],
-                                       LOAD[b], C[b], h, False)
-                _put8(X, b, 0, xn)
-                X[b, SLIP] = mode
+                _substep_row(X, b, W, LOAD, C, h)
                 continue
             y4 = _row8(W, b, BW_Y)
             d = W[b, BW_D]
@@ -914,14 +935,7 @@ def step_batch_prepared(X, V_D, V_Q, LOAD, C, h, n_sub, W):
                 _put8(X, b, 0, xn)
                 continue
             w2, w3, w4 = W[b, BW_W2], W[b, BW_W3], y4[3]
-            if _stages_ok(d, w2, w3, w4) and d * xn[3] > 0.0:
-                _put8(X, b, 0, xn)
-                X[b, SLIP] = d
-            else:
-                xe, mode, _ = _events(xs, W[b, BW_VD], W[b, BW_VQ], LOAD[b], C[b], h, False,
-                                      True, xn, _zero9(), w2, w3, w4)
-                _put8(X, b, 0, xe)
-                X[b, SLIP] = mode
+            _end_slide_row(X, b, W, LOAD, C, h, d, xs, xn, w2, w3, w4)
 
 
 # --- the vectorised batch step ----------------------------------------------------------------
@@ -1172,10 +1186,7 @@ def step_batch_vector(X, V_D, V_Q, LOAD, C, CTF, h, n_sub, W, VF):
                     X[b, SLIP] = W[b, BW_D]
                     continue
             if path == _PATH_EVENTS or verdict == 0.0:
-                xn, mode, _ = _substep(_row8(X, b, 0), X[b, SLIP], W[b, BW_VD], W[b, BW_VQ],
-                                       LOAD[b], C[b], h, False)
-                _put8(X, b, 0, xn)
-                X[b, SLIP] = mode
+                _substep_row(X, b, W, LOAD, C, h)
                 continue
             d = W[b, BW_D]
             if path == _PATH_VECTOR:
@@ -1195,14 +1206,7 @@ def step_batch_vector(X, V_D, V_Q, LOAD, C, CTF, h, n_sub, W, VF):
                     _put8(X, b, 0, xn)
                     continue
                 w2, w3, w4 = W[b, BW_W2], W[b, BW_W3], y4[3]
-            if _stages_ok(d, w2, w3, w4) and d * xn[3] > 0.0:
-                _put8(X, b, 0, xn)
-                X[b, SLIP] = d
-            else:
-                xe, mode, _ = _events(xs, W[b, BW_VD], W[b, BW_VQ], LOAD[b], C[b], h, False,
-                                      True, xn, _zero9(), w2, w3, w4)
-                _put8(X, b, 0, xe)
-                X[b, SLIP] = mode
+            _end_slide_row(X, b, W, LOAD, C, h, d, xs, xn, w2, w3, w4)
 
 
 @njit(cache=True)
