@@ -1,12 +1,11 @@
 """The batched plant steps give every run the bits of the scalar step, whatever the batch.
 
 ``step_batch_vector`` (the closed-loop simulator's plant step) integrates the rigid-nut sliding
-runs in vectorised stages and the others with the scalar code; ``step_batch_prepared`` batches
-the stages without vectors. Both must equal ``step_prepared`` run by run, bit for bit, for a
-batch that mixes every path: sliding both ways, stuck, stopping and breaking away within the
-step, the smooth-friction variant, backlash, a linear plant, a cogging argument beyond the
-sine's reduction, and for any batch size (a run's lane in the vector loop or the scalar
-remainder).
+runs in vectorised stages and the others with the scalar code. It must equal ``step_prepared``
+run by run, bit for bit, for a batch that mixes every path: sliding both ways, stuck,
+stopping and breaking away within the step, the smooth-friction variant, backlash, a linear
+plant, a cogging argument beyond the sine's reduction, and for any batch size (a run's lane
+in the vector loop or the scalar remainder).
 """
 
 from __future__ import annotations
@@ -57,20 +56,18 @@ def test_batched_steps_equal_the_scalar_step(callisto, n):
     C = np.stack([K.prepare(p) for p in P])
     CTF = np.zeros(K.vector_tiles(n) * K.N_DERIVED * K.LANES)
     K.transpose_constants(C, CTF)
-    W, W_old = np.zeros((n, K.BATCH_WORK)), np.zeros((n, K.BATCH_WORK))
+    W = np.zeros((n, K.BATCH_WORK))
     VF = np.zeros(K.vector_tiles(n) * K.VROWS * K.LANES)
-    ref, vec, old = X.copy(), X.copy(), X.copy()
+    ref, vec = X.copy(), X.copy()
     paths = set()
     for _ in range(200):
         for b in range(n):
             K.step_prepared(ref[b], vd[b], vq[b], load[b], C[b], TICK, 1)
         K.step_batch_vector(vec, vd, vq, load, C, CTF, TICK, 1, W, VF)
-        K.step_batch_prepared(old, vd, vq, load, C, TICK, 1, W_old)
         paths.update(W[:, K.BW_PATH].tolist())
         np.testing.assert_array_equal(vec, ref)
-        np.testing.assert_array_equal(old, ref)
         vq = -vq   # reversals: stops, sticking and breakaways
-    assert n < 37 or paths == {0.0, 1.0, 2.0, 3.0}   # every path taken
+    assert n < 37 or paths == {K.PATH_SCALAR, K.PATH_VECTOR}   # both paths taken
 
 
 def test_a_run_does_not_depend_on_its_batch(callisto):

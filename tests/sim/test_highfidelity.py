@@ -186,3 +186,17 @@ def test_controller_tuned_on_nominal_values(params):
     np.testing.assert_array_equal(same["true_y_a"].values, simulate(
         params, scenario, duration=0.2)["true_y_a"].values)
     assert not np.array_equal(own["v_q"].values, nominal["v_q"].values)
+
+
+def test_one_compiled_closed_loop_serves_every_call(params, bank):
+    """The closed loop compiles once (about a minute on a fresh install): with and without a
+    bank, faults or none, it is called with the same argument types. A read-only array (a
+    bank's structure matrix is one) once made a second full compilation."""
+    from tvcfdi.sim import closed_loop
+
+    assert not bank.structure_matrix.flags.writeable
+    scenario = built_in("step")
+    for kwargs in ({"bank": bank}, {"bank": None},
+                   {"bank": bank, "faults": [parse_fault("y_a:bias:1e-3@0.001")]}):
+        simulate(params, scenario, duration=0.002, **kwargs)
+    assert len(closed_loop.run_batch.signatures) == 1, closed_loop.run_batch.signatures

@@ -16,12 +16,10 @@ Public kernels
     advance ``x`` in place by ``n_sub`` fixed steps of size ``h`` each (``n_sub * h`` in all:
     one current-loop tick is ``h = 1 / (current_rate n_sub)``), voltages and load held;
     classical RK4 with the stick-slip events of docs/plant.md.
-``step_batch_prepared(X, V_D, V_Q, LOAD, C, h, n_sub, W)``
-    :func:`step_prepared` for a batch of runs, the RK4 stages over the runs innermost (same
-    bits).
 ``step_batch_vector(X, V_D, V_Q, LOAD, C, CTF, h, n_sub, W, VF)``
-    the same with the rigid-nut sliding runs in vectorised stages (tiles of ``LANES`` runs;
-    same bits; the closed-loop simulator's plant step).
+    :func:`step_prepared` for a batch of runs, the rigid-nut sliding runs in vectorised stages
+    (tiles of ``LANES`` runs), the others by the scalar step; the same bits; the closed-loop
+    simulator's plant step.
 ``step_tracked(x, v_d, v_q, load, p, h, n_sub, e)``
     the same, and adds the energy of each flow over the interval to ``e`` (``N_ENERGY``
     entries, joules, order of :data:`tvcfdi.plant.layout.ENERGY_NAMES`).
@@ -561,14 +559,15 @@ def _zero9():
 def _rk4(x, mode, freeze, vd, vq, load, c, h, track):
     """One classical RK4 step of size h from ``x``. Returns the new state, the energy of each
     flow over the step (RK4 quadrature of the stage powers) and the shaft speed of stages 2, 3
-    and 4. The right-hand side is inlined here, and only here."""
-    k1, q1, _, _, _, _ = _rhs_inline(x, mode, freeze, vd, vq, load, c, track)
+    and 4. The right-hand side is called, not inlined: four inlined copies made this (one
+    compilation per combination of the literal flags) the costliest function to compile."""
+    k1, q1, _, _, _, _ = _rhs(x, mode, freeze, vd, vq, load, c, track)
     y2 = _axpy(x, 0.5 * h, k1)
-    k2, q2, _, _, _, _ = _rhs_inline(y2, mode, freeze, vd, vq, load, c, track)
+    k2, q2, _, _, _, _ = _rhs(y2, mode, freeze, vd, vq, load, c, track)
     y3 = _axpy(x, 0.5 * h, k2)
-    k3, q3, _, _, _, _ = _rhs_inline(y3, mode, freeze, vd, vq, load, c, track)
+    k3, q3, _, _, _, _ = _rhs(y3, mode, freeze, vd, vq, load, c, track)
     y4 = _axpy(x, h, k3)
-    k4, q4, _, _, _, _ = _rhs_inline(y4, mode, freeze, vd, vq, load, c, track)
+    k4, q4, _, _, _, _ = _rhs(y4, mode, freeze, vd, vq, load, c, track)
     h6 = h / 6.0
     xn = _combine8(x, h6, k1, k2, k3, k4)
     e = _combine9(h6, q1, q2, q3, q4) if track else _zero9()
@@ -805,13 +804,12 @@ def step_prepared(x, v_d, v_q, load, c, h, n_sub):
     _advance(x, v_d, v_q, load, c, h, n_sub, x, False)
 
 
-# columns of the scratch of step_batch_prepared: the state at the step's start, three stages'
-# slopes, the stage state, the limited voltages, the direction, the path and the stage speeds
-(BW_X, BW_K1, BW_K2, BW_K3, BW_Y) = (0, 8, 16, 24, 32)
-BW_VD, BW_VQ, BW_D, BW_PATH, BW_W2, BW_W3 = 40, 41, 42, 43, 44, 45
-#: width of the scratch of :func:`step_batch_prepared` (one row per run)
-BATCH_WORK = 46
-_PATH_EVENTS, _PATH_SMOOTH, _PATH_SLIDING = 0.0, 1.0, 2.0
+# columns of the scratch W of step_batch_vector (one row per run): the limited voltages, the
+# sliding direction and the path the step takes (vector stages, or the scalar step)
+BW_VD, BW_VQ, BW_D, BW_PATH = 0, 1, 2, 3
+#: width of the scratch of :func:`step_batch_vector` (one row per run)
+BATCH_WORK = 4
+PATH_SCALAR, PATH_VECTOR = 0.0, 3.0
 
 
 @njit(cache=True, inline="always")
@@ -826,29 +824,17 @@ def _put8(a, b, o, v):
         a[b, o + i] = v[i]
 
 
-@njit(cache=True, inline="always")
-def _constants(C, b):
-    """Row ``b`` of ``C (n, N_DERIVED)`` as a tuple: the batched stages pass it to the inlined
-    right-hand side instead of the view ``C[b]``, whose reference counting (two atomic calls
-    per view) cost more than the stage itself; only the entries read are loaded."""
-    return (C[b, 0], C[b, 1], C[b, 2], C[b, 3], C[b, 4], C[b, 5], C[b, 6], C[b, 7], C[b, 8],
-            C[b, 9], C[b, 10], C[b, 11], C[b, 12], C[b, 13], C[b, 14], C[b, 15], C[b, 16],
-            C[b, 17], C[b, 18], C[b, 19], C[b, 20], C[b, 21], C[b, 22], C[b, 23], C[b, 24],
-            C[b, 25], C[b, 26], C[b, 27], C[b, 28], C[b, 29], C[b, 30], C[b, 31], C[b, 32],
-            C[b, 33], C[b, 34], C[b, 35], C[b, 36], C[b, 37], C[b, 38], C[b, 39], C[b, 40],
-            C[b, 41], C[b, 42], C[b, 43])
-
-
-@njit(cache=True, inline="always")  # in the batch loops' hot path
+@njit(cache=True, inline="always")  # in the batch loop's hot path
 def _substep_row(X, b, W, LOAD, C, h):
-    """Run ``b`` of a batched step by the scalar :func:`_substep` (stuck, events, backlash)."""
+    """Run ``b`` of a batched step by the scalar :func:`_substep` (stuck, events, smooth
+    friction, backlash, a cogging argument beyond the vector sine)."""
     xn, mode, _ = _substep(_row8(X, b, 0), X[b, SLIP], W[b, BW_VD], W[b, BW_VQ], LOAD[b], C[b],
                            h, False)
     _put8(X, b, 0, xn)
     X[b, SLIP] = mode
 
 
-@njit(cache=True, inline="always")  # in the batch loops' hot path
+@njit(cache=True, inline="always")  # in the batch loop's hot path
 def _end_slide_row(X, b, W, LOAD, C, h, d, xs, xn, w2, w3, w4):
     """Run ``b`` of a batched step after its sliding RK4 step ``xs -> xn`` (stage speeds
     ``w2..w4``): kept when no stage and not the end crosses zero, else the events from ``xs``
@@ -861,81 +847,6 @@ def _end_slide_row(X, b, W, LOAD, C, h, d, xs, xn, w2, w3, w4):
                               _zero9(), w2, w3, w4)
         _put8(X, b, 0, xe)
         X[b, SLIP] = mode
-
-
-@njit(cache=True)
-def step_batch_prepared(X, V_D, V_Q, LOAD, C, h, n_sub, W):
-    """:func:`step_prepared` for every run of a batch: ``X (n, N_STATES)`` in place, the
-    voltages ``V_D``, ``V_Q`` and ``LOAD`` ``(n,)``, the constants ``C (n, N_DERIVED)``, a
-    scratch ``W (n, BATCH_WORK)``. The same bits as ``step_prepared`` run by run.
-
-    The four RK4 stages each run over the whole batch in turn (the runs innermost): each
-    stage is a short chain of dependent operations, and the runs' chains, independent,
-    overlap in the processor. A run whose step has a stick-slip event (a stage or the end
-    crossing zero speed, or the shaft at rest) is finished by the scalar code, from the
-    stages already computed.
-    """
-    n = X.shape[0]
-    h2 = 0.5 * h
-    h6 = h / 6.0
-    for b in range(n):
-        vd, vq = _limit(V_D[b], V_Q[b], C[b, C_VLIM])
-        W[b, BW_VD] = vd
-        W[b, BW_VQ] = vq
-    for _ in range(n_sub):
-        for b in range(n):
-            if C[b, C_SETVAL] == 0.0 or C[b, C_SMOOTH] != 0.0:
-                W[b, BW_PATH] = _PATH_SMOOTH
-                W[b, BW_D] = 1.0
-            elif X[b, 3] != 0.0:
-                W[b, BW_PATH] = _PATH_SLIDING
-                W[b, BW_D] = 1.0 if X[b, 3] > 0.0 else -1.0
-            else:
-                W[b, BW_PATH] = _PATH_EVENTS
-        for b in range(n):  # stage 1
-            if W[b, BW_PATH] == _PATH_EVENTS:
-                continue
-            xs = _row8(X, b, 0)
-            k1, _, _, _, _, _ = _rhs_inline(xs, W[b, BW_D], False, W[b, BW_VD], W[b, BW_VQ],
-                                            LOAD[b], _constants(C, b), False)
-            _put8(W, b, BW_X, xs)
-            _put8(W, b, BW_K1, k1)
-            _put8(W, b, BW_Y, _axpy(xs, h2, k1))
-        for b in range(n):  # stage 2
-            if W[b, BW_PATH] == _PATH_EVENTS:
-                continue
-            y2 = _row8(W, b, BW_Y)
-            k2, _, _, _, _, _ = _rhs_inline(y2, W[b, BW_D], False, W[b, BW_VD], W[b, BW_VQ],
-                                            LOAD[b], _constants(C, b), False)
-            W[b, BW_W2] = y2[3]
-            _put8(W, b, BW_K2, k2)
-            _put8(W, b, BW_Y, _axpy(_row8(W, b, BW_X), h2, k2))
-        for b in range(n):  # stage 3
-            if W[b, BW_PATH] == _PATH_EVENTS:
-                continue
-            y3 = _row8(W, b, BW_Y)
-            k3, _, _, _, _, _ = _rhs_inline(y3, W[b, BW_D], False, W[b, BW_VD], W[b, BW_VQ],
-                                            LOAD[b], _constants(C, b), False)
-            W[b, BW_W3] = y3[3]
-            _put8(W, b, BW_K3, k3)
-            _put8(W, b, BW_Y, _axpy(_row8(W, b, BW_X), h, k3))
-        for b in range(n):  # stage 4, the step's end, and the events
-            path = W[b, BW_PATH]
-            if path == _PATH_EVENTS:
-                _substep_row(X, b, W, LOAD, C, h)
-                continue
-            y4 = _row8(W, b, BW_Y)
-            d = W[b, BW_D]
-            k4, _, _, _, _, _ = _rhs_inline(y4, d, False, W[b, BW_VD], W[b, BW_VQ], LOAD[b],
-                                            _constants(C, b), False)
-            xs = _row8(W, b, BW_X)
-            xn = _combine8(xs, h6, _row8(W, b, BW_K1), _row8(W, b, BW_K2),
-                           _row8(W, b, BW_K3), k4)
-            if path == _PATH_SMOOTH:
-                _put8(X, b, 0, xn)
-                continue
-            w2, w3, w4 = W[b, BW_W2], W[b, BW_W3], y4[3]
-            _end_slide_row(X, b, W, LOAD, C, h, d, xs, xn, w2, w3, w4)
 
 
 # --- the vectorised batch step ----------------------------------------------------------------
@@ -951,7 +862,6 @@ LANES = 16
 R_X0, R_S1, R_S2, R_S3, R_S4, R_XN, R_U, R_OK = 0, 8, 24, 40, 56, 64, 72, 76
 VU_D, VU_VD, VU_VQ, VU_LOAD = range(4)
 VROWS = 77
-_PATH_VECTOR = 3.0
 
 
 def vector_tiles(n):
@@ -1064,12 +974,19 @@ def transpose_constants(C, CTF):
 
 @njit(cache=True, error_model="numpy")
 def step_batch_vector(X, V_D, V_Q, LOAD, C, CTF, h, n_sub, W, VF):
-    """:func:`step_batch_prepared` with the rigid-nut sliding runs (the common case of the
-    default plant) integrated by vectorised stages: ``CTF`` from :func:`transpose_constants`,
-    the scratch ``VF`` (``vector_tiles(n) * VROWS * LANES``). The same bits as
-    :func:`step_prepared` run by run (where that raises no ZeroDivisionError: this is
-    compiled with numpy's error model, which the vectorised division needs); the other runs,
-    and the steps with a stick-slip event, take the code of :func:`step_batch_prepared`.
+    """:func:`step_prepared` for every run of a batch, the same bits run by run.
+
+    ``X (n, N_STATES)`` in place, the voltages ``V_D``, ``V_Q`` and ``LOAD`` ``(n,)``, the
+    constants ``C (n, N_DERIVED)`` and their tiles ``CTF`` (:func:`transpose_constants`), the
+    scratch ``W (n, BATCH_WORK)`` and ``VF`` (``vector_tiles(n) * VROWS * LANES``).
+
+    The runs sliding with a rigid nut and set-valued friction (the default plant, nearly every
+    tick) are integrated by vectorised RK4 stages over the tiles (:func:`_stage_rigid`); a run
+    whose step then has a stick-slip event is finished by the scalar event code from the
+    stages already computed, and every other run (stuck, smooth friction, backlash, a cogging
+    argument beyond the vector sine) takes the scalar step :func:`_substep` itself. The same
+    bits as :func:`step_prepared` wherever that raises no ZeroDivisionError: this is compiled
+    with numpy's error model, which the vectorised division needs.
     """
     n = X.shape[0]
     n_tiles = -(-n // LANES)
@@ -1085,23 +1002,15 @@ def step_batch_vector(X, V_D, V_Q, LOAD, C, CTF, h, n_sub, W, VF):
         VF[v0 + (R_U + VU_LOAD) * LANES] = LOAD[b]
     for _ in range(n_sub):
         any_vector = False
-        any_scalar = False   # a run on the smooth path or sliding with backlash
         for b in range(n):
-            if C[b, C_SETVAL] == 0.0 or C[b, C_SMOOTH] != 0.0:
-                W[b, BW_PATH] = _PATH_SMOOTH
-                W[b, BW_D] = 1.0
-                any_scalar = True
-            elif X[b, 3] != 0.0:
-                vector = C[b, C_COMPLIANT] == 0.0
-                W[b, BW_PATH] = _PATH_VECTOR if vector else _PATH_SLIDING
-                W[b, BW_D] = 1.0 if X[b, 3] > 0.0 else -1.0
-                any_vector = any_vector or vector
-                any_scalar = any_scalar or not vector
-            else:
-                W[b, BW_PATH] = _PATH_EVENTS
+            # rigid nut, set-valued friction, sliding: the vector stages; else the scalar step
+            vector = (C[b, C_SETVAL] != 0.0 and C[b, C_SMOOTH] == 0.0
+                      and C[b, C_COMPLIANT] == 0.0 and X[b, 3] != 0.0)
+            W[b, BW_PATH] = PATH_VECTOR if vector else PATH_SCALAR
+            W[b, BW_D] = 1.0 if X[b, 3] >= 0.0 else -1.0
+            any_vector = any_vector or vector
             v0 = (b // LANES) * (VROWS * LANES) + b % LANES
-            VF[v0 + (R_U + VU_D) * LANES] = (W[b, BW_D] if W[b, BW_PATH] != _PATH_EVENTS
-                                             else 1.0)
+            VF[v0 + (R_U + VU_D) * LANES] = W[b, BW_D]
             for i in range(8):
                 VF[v0 + (R_X0 + i) * LANES] = X[b, i]
         if any_vector:
@@ -1138,75 +1047,19 @@ def step_batch_vector(X, V_D, V_Q, LOAD, C, CTF, h, n_sub, W, VF):
                             & (d * VF[v0 + (R_S3 + 11) * LANES] >= 0.0)
                             & (d * VF[v0 + (R_XN + 3) * LANES] > 0.0))
                     VF[v0 + R_OK * LANES] = (2.0 if kept else 1.0) if in_range else 0.0
-        for b in range(n):  # stage 1 of the other sliding and smooth runs
-            if not any_scalar:
-                break
-            path = W[b, BW_PATH]
-            if path == _PATH_EVENTS or path == _PATH_VECTOR:
-                continue
-            xs = _row8(X, b, 0)
-            k1, _, _, _, _, _ = _rhs_inline(xs, W[b, BW_D], False, W[b, BW_VD], W[b, BW_VQ],
-                                            LOAD[b], _constants(C, b), False)
-            _put8(W, b, BW_X, xs)
-            _put8(W, b, BW_K1, k1)
-            _put8(W, b, BW_Y, _axpy(xs, h2, k1))
-        for b in range(n):  # stage 2
-            if not any_scalar:
-                break
-            path = W[b, BW_PATH]
-            if path == _PATH_EVENTS or path == _PATH_VECTOR:
-                continue
-            y2 = _row8(W, b, BW_Y)
-            k2, _, _, _, _, _ = _rhs_inline(y2, W[b, BW_D], False, W[b, BW_VD], W[b, BW_VQ],
-                                            LOAD[b], _constants(C, b), False)
-            W[b, BW_W2] = y2[3]
-            _put8(W, b, BW_K2, k2)
-            _put8(W, b, BW_Y, _axpy(_row8(W, b, BW_X), h2, k2))
-        for b in range(n):  # stage 3
-            if not any_scalar:
-                break
-            path = W[b, BW_PATH]
-            if path == _PATH_EVENTS or path == _PATH_VECTOR:
-                continue
-            y3 = _row8(W, b, BW_Y)
-            k3, _, _, _, _, _ = _rhs_inline(y3, W[b, BW_D], False, W[b, BW_VD], W[b, BW_VQ],
-                                            LOAD[b], _constants(C, b), False)
-            W[b, BW_W3] = y3[3]
-            _put8(W, b, BW_K3, k3)
-            _put8(W, b, BW_Y, _axpy(_row8(W, b, BW_X), h, k3))
-        for b in range(n):  # stage 4, the step's end, and the events
-            path = W[b, BW_PATH]
-            verdict = 2.0
+        for b in range(n):  # the step's end: kept, the events, or the scalar step
             v0 = (b // LANES) * (VROWS * LANES) + b % LANES
-            if path == _PATH_VECTOR:
-                verdict = VF[v0 + R_OK * LANES]
-                if verdict == 2.0:
-                    for i in range(8):
-                        X[b, i] = VF[v0 + (R_XN + i) * LANES]
-                    X[b, SLIP] = W[b, BW_D]
-                    continue
-            if path == _PATH_EVENTS or verdict == 0.0:
-                _substep_row(X, b, W, LOAD, C, h)
-                continue
-            d = W[b, BW_D]
-            if path == _PATH_VECTOR:
-                xs = _tile_col8(VF, b, R_X0)
-                xn = _tile_col8(VF, b, R_XN)
-                w2 = VF[v0 + (R_S1 + 11) * LANES]
-                w3 = VF[v0 + (R_S2 + 11) * LANES]
-                w4 = VF[v0 + (R_S3 + 11) * LANES]
+            verdict = VF[v0 + R_OK * LANES] if W[b, BW_PATH] == PATH_VECTOR else 0.0
+            if verdict == 2.0:
+                for i in range(8):
+                    X[b, i] = VF[v0 + (R_XN + i) * LANES]
+                X[b, SLIP] = W[b, BW_D]
+            elif verdict == 1.0:
+                _end_slide_row(X, b, W, LOAD, C, h, W[b, BW_D], _tile_col8(VF, b, R_X0),
+                               _tile_col8(VF, b, R_XN), VF[v0 + (R_S1 + 11) * LANES],
+                               VF[v0 + (R_S2 + 11) * LANES], VF[v0 + (R_S3 + 11) * LANES])
             else:
-                y4 = _row8(W, b, BW_Y)
-                k4, _, _, _, _, _ = _rhs_inline(y4, d, False, W[b, BW_VD], W[b, BW_VQ],
-                                                LOAD[b], _constants(C, b), False)
-                xs = _row8(W, b, BW_X)
-                xn = _combine8(xs, h6, _row8(W, b, BW_K1), _row8(W, b, BW_K2),
-                               _row8(W, b, BW_K3), k4)
-                if path == _PATH_SMOOTH:
-                    _put8(X, b, 0, xn)
-                    continue
-                w2, w3, w4 = W[b, BW_W2], W[b, BW_W3], y4[3]
-            _end_slide_row(X, b, W, LOAD, C, h, d, xs, xn, w2, w3, w4)
+                _substep_row(X, b, W, LOAD, C, h)
 
 
 @njit(cache=True)

@@ -125,7 +125,9 @@ def bank_arrays(bank: Any, base_dt: float) -> dict[str, Any]:
                               persistence=d.persistence, latch=d.latch)
     return {"M": M, "n_x": n_x, "P": np.ascontiguousarray(P),
             "z_index": np.array(z_index, dtype=np.int64), "cfg": cfg,
-            "S": np.ascontiguousarray(bank.structure_matrix, dtype=np.bool_), "fdi_div": fdi_div,
+            # a writable copy: a bank's read-only matrix would be a second signature of the
+            # kernel (another compilation of the whole closed loop, about 40 s)
+            "S": np.array(bank.structure_matrix, dtype=np.bool_, order="C"), "fdi_div": fdi_div,
             "names": bank.residual_names, "faults": [s or f for f, s in
                                                     zip(bank.faults, bank.fault_sensors,
                                                         strict=True)]}
