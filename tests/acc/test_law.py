@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import doctest
 import math
 from dataclasses import dataclass, field
@@ -302,3 +303,43 @@ def test_command_rate_must_divide_the_current_rate(params, rate):
 def test_docstring_examples_run(module):
     result = doctest.testmod(module)
     assert result.attempted > 0 and result.failed == 0
+
+
+def test_a_column_of_a_batch_is_the_single_controller(gains):
+    """The simulator runs the law on columns of (state, run) arrays: each column gives the bits
+    of acc_tick / shape_command on its own arrays, whatever the other columns hold."""
+    from numba import njit
+
+    @njit
+    def batch(S, G, inputs):
+        stroke, y_a, omega, i_q, i_d, beta = inputs
+        n_t, n_b = stroke.shape
+        V = np.empty((n_t, n_b, 2))
+        for k in range(n_t):
+            for b in range(n_b):
+                ref = law.shape_column(S, G, b, beta[k, b])
+                v_d, v_q = law.tick_column(S, G, b, ref + stroke[k, b], y_a[k, b], omega[k, b],
+                                           i_q[k, b], i_d[k, b])
+                V[k, b, 0] = v_d
+                V[k, b, 1] = v_q
+        return V
+
+    n_t, n_b = 4000, 3
+    other = dataclasses.replace(gains, current_kp=1.3 * gains.current_kp,
+                                speed_ki=0.7 * gains.speed_ki, position_kp=1.1 * gains.position_kp)
+    G = np.stack([law.pack_gains(gains, True), law.pack_gains(other, True),
+                  law.pack_gains(gains, False)], axis=1)
+    inputs = tuple(np.stack(a, axis=1) for a in zip(
+        *[random_inputs(np.random.default_rng(s), n_t, gains) for s in range(n_b)],
+        strict=True))
+    S = np.zeros((law.ACC_STATE_SIZE, n_b))
+    V = batch(S, G, inputs)
+    for b in range(n_b):
+        state, out = np.zeros(law.ACC_STATE_SIZE), np.zeros(2)
+        g = np.ascontiguousarray(G[:, b])
+        for k in range(n_t):
+            ref = law.shape_command(state, g, inputs[5][k, b])
+            law.acc_tick(state, g, ref + inputs[0][k, b], inputs[1][k, b], inputs[2][k, b],
+                         inputs[3][k, b], inputs[4][k, b], out)
+            assert out.tobytes() == V[k, b].tobytes()
+        assert state.tobytes() == np.ascontiguousarray(S[:, b]).tobytes()

@@ -44,6 +44,11 @@ Per current-loop tick ``k``:
 
 Call :func:`shape_command` before :func:`acc_tick` of the same tick (it reads the counter that
 ``acc_tick`` advances).
+
+The law is written once, for one column of a batch: :func:`tick_column` and
+:func:`shape_column` take the states ``S (ACC_STATE_SIZE, n)`` and gains ``G (GAINS_SIZE, n)``
+of ``n`` runs and a run index ``b`` (the simulator's layout, the runs innermost), and
+:func:`acc_tick` / :func:`shape_command` call them on a single state as a one-column batch.
 """
 
 from __future__ import annotations
@@ -57,7 +62,8 @@ if TYPE_CHECKING:
     from tvcfdi.acc.cascade import CascadeGains
 
 __all__ = [
-    "ACC_STATE_SIZE", "GAINS_SIZE", "acc_reset", "acc_tick", "pack_gains", "shape_command",
+    "ACC_STATE_SIZE", "GAINS_SIZE", "acc_reset", "acc_tick", "pack_gains", "shape_column",
+    "shape_command", "tick_column",
 ]
 
 # --------------------------------------------------------------------------- layouts
@@ -192,62 +198,92 @@ def acc_reset(state):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def acc_tick(state, g, stroke_ref, y_a, omega_m, i_q, i_d, out):
-    """One current-loop tick with the measured signals; ``out[0] = v_d``, ``out[1] = v_q``.
+def tick_column(S, G, b, stroke_ref, y_a, omega_m, i_q, i_d):
+    """One current-loop tick of run ``b``; returns ``(v_d, v_q)``.
 
-    The position loop runs every ``g[G_N_POSITION]`` ticks and the speed loop every
-    ``g[G_N_SPEED]`` ticks (both at tick 0), each holding its output in between; the current
-    loops run every tick. Then the tick counter and the schedule advance.
+    The law itself, for one column of a batch: the state ``S[:, b]`` (``S`` of shape
+    ``(ACC_STATE_SIZE, n)``) and the gains ``G[:, b]`` (``(GAINS_SIZE, n)``). The position loop
+    runs every ``G_N_POSITION`` ticks and the speed loop every ``G_N_SPEED`` ticks (both at tick
+    0), each holding its output in between; the current loops run every tick. Then the tick
+    counter and the schedule advance. :func:`acc_tick` is this on a single state array.
     """
-    saturate = g[G_SATURATE] != 0.0
-    if state[S_PHASE_POSITION] == 0.0:
-        state[S_SPEED_REF] = _limit(g[G_POSITION_KP] * (stroke_ref - y_a), g[G_SPEED_LIMIT],
-                                    saturate)
-    if state[S_PHASE_SPEED] == 0.0:
-        i_ref, integral = _pi(state[S_SPEED_REF] - omega_m, g[G_SPEED_KP], g[G_SPEED_KI],
-                              g[G_SPEED_DT], state[S_INT_SPEED], g[G_CURRENT_LIMIT], saturate)
-        state[S_CURRENT_REF] = i_ref
-        state[S_INT_SPEED] = integral
-    v_q, int_q = _pi(state[S_CURRENT_REF] - i_q, g[G_CURRENT_KP], g[G_CURRENT_KI],
-                     g[G_CURRENT_DT], state[S_INT_Q], g[G_VOLTAGE_LIMIT], saturate)
-    v_d, int_d = _pi(0.0 - i_d, g[G_CURRENT_KP], g[G_CURRENT_KI], g[G_CURRENT_DT],
-                     state[S_INT_D], g[G_VOLTAGE_LIMIT], saturate)
-    state[S_INT_Q] = int_q
-    state[S_INT_D] = int_d
-    state[S_V_Q] = v_q
-    state[S_V_D] = v_d
-    state[S_TICK] += 1.0
-    state[S_PHASE_SPEED] = _advance(state[S_PHASE_SPEED], g[G_N_SPEED])
-    state[S_PHASE_POSITION] = _advance(state[S_PHASE_POSITION], g[G_N_POSITION])
-    state[S_PHASE_COMMAND] = _advance(state[S_PHASE_COMMAND], g[G_N_COMMAND])
-    out[0] = v_d
-    out[1] = v_q
+    saturate = G[G_SATURATE, b] != 0.0
+    if S[S_PHASE_POSITION, b] == 0.0:
+        S[S_SPEED_REF, b] = _limit(G[G_POSITION_KP, b] * (stroke_ref - y_a),
+                                   G[G_SPEED_LIMIT, b], saturate)
+    if S[S_PHASE_SPEED, b] == 0.0:
+        i_ref, integral = _pi(S[S_SPEED_REF, b] - omega_m, G[G_SPEED_KP, b], G[G_SPEED_KI, b],
+                              G[G_SPEED_DT, b], S[S_INT_SPEED, b], G[G_CURRENT_LIMIT, b],
+                              saturate)
+        S[S_CURRENT_REF, b] = i_ref
+        S[S_INT_SPEED, b] = integral
+    v_q, int_q = _pi(S[S_CURRENT_REF, b] - i_q, G[G_CURRENT_KP, b], G[G_CURRENT_KI, b],
+                     G[G_CURRENT_DT, b], S[S_INT_Q, b], G[G_VOLTAGE_LIMIT, b], saturate)
+    v_d, int_d = _pi(0.0 - i_d, G[G_CURRENT_KP, b], G[G_CURRENT_KI, b], G[G_CURRENT_DT, b],
+                     S[S_INT_D, b], G[G_VOLTAGE_LIMIT, b], saturate)
+    S[S_INT_Q, b] = int_q
+    S[S_INT_D, b] = int_d
+    S[S_V_Q, b] = v_q
+    S[S_V_D, b] = v_d
+    S[S_TICK, b] += 1.0
+    S[S_PHASE_SPEED, b] = _advance(S[S_PHASE_SPEED, b], G[G_N_SPEED, b])
+    S[S_PHASE_POSITION, b] = _advance(S[S_PHASE_POSITION, b], G[G_N_POSITION, b])
+    S[S_PHASE_COMMAND, b] = _advance(S[S_PHASE_COMMAND, b], G[G_N_COMMAND, b])
+    # both arrays used once more after every branch: numba then releases them once, not on
+    # each path (two atomic reference-count calls per array and call in the batch loop)
+    _ = S.size
+    _ = G.size
+    return v_d, v_q
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def shape_command(state, g, beta_cmd):
-    """The stroke reference [m] for this tick from the GNC deflection command ``beta_cmd`` [rad].
+def shape_column(S, G, b, beta_cmd):
+    """The stroke reference [m] of run ``b`` for this tick from the GNC deflection command
+    ``beta_cmd`` [rad]; ``S``, ``G`` as in :func:`tick_column`.
 
-    The command is sampled every ``g[G_N_COMMAND]`` ticks and held (the GNC rate), clipped to
-    ``+-g[G_DEFLECTION_LIMIT]``; every ``g[G_N_POSITION]`` ticks (when the position loop reads
-    its reference) the deflection reference steps towards the held command by at most
-    ``g[G_DEFLECTION_RATE_LIMIT] * g[G_POSITION_DT]``; the stroke reference is
-    ``g[G_LEVER_ARM] * beta_ref``. Without saturation the held command passes unlimited.
-    Call it before :func:`acc_tick` of the same tick.
+    The command is sampled every ``G_N_COMMAND`` ticks and held (the GNC rate), clipped to
+    ``+-G_DEFLECTION_LIMIT``; every ``G_N_POSITION`` ticks (when the position loop reads its
+    reference) the deflection reference steps towards the held command by at most
+    ``G_DEFLECTION_RATE_LIMIT * G_POSITION_DT``; the stroke reference is
+    ``G_LEVER_ARM * beta_ref``. Without saturation the held command passes unlimited. Call it
+    before :func:`tick_column` of the same tick.
     """
-    saturate = g[G_SATURATE] != 0.0
-    if state[S_PHASE_COMMAND] == 0.0:
-        state[S_BETA_HELD] = _limit(beta_cmd, g[G_DEFLECTION_LIMIT], saturate)
-    if state[S_PHASE_POSITION] == 0.0:
-        held = state[S_BETA_HELD]
-        ref = state[S_BETA_REF]
-        max_step = g[G_DEFLECTION_RATE_LIMIT] * g[G_POSITION_DT]
+    saturate = G[G_SATURATE, b] != 0.0
+    if S[S_PHASE_COMMAND, b] == 0.0:
+        S[S_BETA_HELD, b] = _limit(beta_cmd, G[G_DEFLECTION_LIMIT, b], saturate)
+    if S[S_PHASE_POSITION, b] == 0.0:
+        held = S[S_BETA_HELD, b]
+        ref = S[S_BETA_REF, b]
+        max_step = G[G_DEFLECTION_RATE_LIMIT, b] * G[G_POSITION_DT, b]
         if saturate and held - ref > max_step:
             ref = ref + max_step
         elif saturate and held - ref < -max_step:
             ref = ref - max_step
         else:  # within one step: exactly the command
             ref = held
-        state[S_BETA_REF] = ref
-        state[S_STROKE_REF] = g[G_LEVER_ARM] * state[S_BETA_REF]
-    return state[S_STROKE_REF]
+        S[S_BETA_REF, b] = ref
+        S[S_STROKE_REF, b] = G[G_LEVER_ARM, b] * S[S_BETA_REF, b]
+    stroke_ref = S[S_STROKE_REF, b]
+    _ = S.size
+    _ = G.size
+    return stroke_ref
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def acc_tick(state, g, stroke_ref, y_a, omega_m, i_q, i_d, out):
+    """One current-loop tick with the measured signals; ``out[0] = v_d``, ``out[1] = v_q``:
+    :func:`tick_column` on the single state array ``state`` and gains ``g``."""
+    v_d, v_q = tick_column(state.reshape((ACC_STATE_SIZE, 1)), g.reshape((GAINS_SIZE, 1)), 0,
+                           stroke_ref, y_a, omega_m, i_q, i_d)
+    out[0] = v_d
+    out[1] = v_q
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def shape_command(state, g, beta_cmd):
+    """The stroke reference [m] for this tick from the GNC deflection command ``beta_cmd`` [rad]:
+    :func:`shape_column` on the single state array ``state`` and gains ``g``. Call it before
+    :func:`acc_tick` of the same tick.
+    """
+    return shape_column(state.reshape((ACC_STATE_SIZE, 1)), g.reshape((GAINS_SIZE, 1)), 0,
+                        beta_cmd)

@@ -44,20 +44,6 @@ M_THETA, M_OMEGA, M_Y_A, M_I_Q, M_I_D, M_F_E = range(6)
 N_MEASURED = 6
 
 
-if law.GAINS_SIZE != 18:  # pragma: no cover - a development-time guard
-    raise ImportError("tvcfdi.sim.closed_loop._gains_row was written for 18 gains")
-
-
-@njit(cache=True, inline="always")
-def _gains_row(gains, b):
-    """Run ``b``'s gains as a tuple for the law's inlined functions, which index them only:
-    passed as an array, ``shape_command`` (its last read of the gains inside a branch) costs
-    two atomic reference-count calls per run and tick, more than the whole law."""
-    return (gains[b, 0], gains[b, 1], gains[b, 2], gains[b, 3], gains[b, 4], gains[b, 5],
-            gains[b, 6], gains[b, 7], gains[b, 8], gains[b, 9], gains[b, 10], gains[b, 11],
-            gains[b, 12], gains[b, 13], gains[b, 14], gains[b, 15], gains[b, 16], gains[b, 17])
-
-
 @njit(cache=True)
 def _true_values(x, p, c, out):
     out[M_THETA] = x[layout.THETA_M]
@@ -151,12 +137,16 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
     # per-run state, one row per run (allocated once)
     X = x0.copy()
     C = np.empty((n_runs, plant.N_DERIVED))
-    ACC = np.zeros((n_runs, law.ACC_STATE_SIZE))
+    # the controller's state and gains with the runs innermost (law.tick_column's layout);
+    # zeros are the law's reset state (law.acc_reset)
+    ACC = np.zeros((law.ACC_STATE_SIZE, n_runs))
+    GAINS = np.empty((law.GAINS_SIZE, n_runs))
     RNG = np.zeros(n_runs, dtype=np.uint64)
     rng = np.zeros(1, dtype=np.uint64)
     for b in range(n_runs):
         plant.prepare_into(p[b], C[b])
-        law.acc_reset(ACC[b])
+        for j in range(law.GAINS_SIZE):
+            GAINS[j, b] = gains[b, j]
         chain.rng_seed(seeds[b, 0], seeds[b, 1], rng)
         RNG[b] = rng[0]
     # the sensors' arrays with the runs innermost (chain.sense_rows vectorises over them):
@@ -169,10 +159,11 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
     FILT = np.zeros((N_MEASURED, n_runs))
     TRUTH = np.zeros((N_MEASURED, n_runs))
     SAMPLE = np.zeros(n_runs)
-    MEAS = np.zeros((n_runs, N_MEASURED))
+    MEAS = np.zeros((N_MEASURED, n_runs))   # the measurements, the runs innermost
     MEMORY = np.full((n_runs, n_max), np.nan)
     PREV = np.zeros(n_runs)   # the last resolver sample (speed from the angle)
-    VOLTS = np.zeros((n_runs, 2))
+    VD = np.zeros(n_runs)     # the ACC's voltages this tick
+    VQ = np.zeros(n_runs)
     AD = np.zeros(n_runs)     # the voltages the inverter applies this tick
     AQ = np.zeros(n_runs)
     LOAD = np.zeros(n_runs)
@@ -201,9 +192,7 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
     DT = np.zeros((n_d, n_runs))
     RT = np.zeros((n_r, n_runs))
     AT = np.zeros((n_r, n_runs))
-    # 1-D scratch of one run's law and bank (copied from and back to the rows above)
-    acc1 = np.zeros(law.ACC_STATE_SIZE)
-    volts1 = np.zeros(2)
+    # 1-D scratch of one run's bank (copied from and back to the rows above)
     xf1 = np.zeros(n_x)
     z1 = np.zeros(n_z)
     z_rest = np.zeros(n_z)
@@ -245,28 +234,19 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
             for b in range(n_runs):
                 value = SAMPLE[b]
                 if s == M_OMEGA and speed_from_angle:
-                    value = (MEAS[b, M_THETA] - PREV[b]) / (speed_div * dt) if k else 0.0
-                    PREV[b] = MEAS[b, M_THETA]
+                    value = (MEAS[M_THETA, b] - PREV[b]) / (speed_div * dt) if k else 0.0
+                    PREV[b] = MEAS[M_THETA, b]
                 if FAULTED[b, s]:
                     value, RNG[b] = chain.faults_scalar(s, value, k, dt, faults, b, n_faults[b],
                                                         MEMORY, RNG[b])
-                MEAS[b, s] = value
+                MEAS[s, b] = value
         # 2. command shaping and the ACC
         row = min(k // n_command, n_cmd - 1)
         beta_cmd = scenario[row, 0]
         for b in range(n_runs):
-            # the law on a 1-D scratch copy of the run's state and its gains as a tuple (a view
-            # costs two atomic reference-count calls, more than copying the numbers)
-            g1 = _gains_row(gains, b)
-            for j in range(law.ACC_STATE_SIZE):
-                acc1[j] = ACC[b, j]
-            STROKE[b] = law.shape_command(acc1, g1, beta_cmd)
-            law.acc_tick(acc1, g1, STROKE[b], MEAS[b, M_Y_A], MEAS[b, M_OMEGA], MEAS[b, M_I_Q],
-                         MEAS[b, M_I_D], volts1)
-            for j in range(law.ACC_STATE_SIZE):
-                ACC[b, j] = acc1[j]
-            VOLTS[b, 0] = volts1[0]
-            VOLTS[b, 1] = volts1[1]
+            STROKE[b] = law.shape_column(ACC, GAINS, b, beta_cmd)
+            VD[b], VQ[b] = law.tick_column(ACC, GAINS, b, STROKE[b], MEAS[M_Y_A, b],
+                                           MEAS[M_OMEGA, b], MEAS[M_I_Q, b], MEAS[M_I_D, b])
         # 3. the FDI bank on the measurements and the commanded v_q
         fdi_due = fdi_phase == 0
         fdi_phase = fdi_phase + 1 if fdi_phase + 1 < fdi_div else 0
@@ -274,7 +254,7 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
             for j in range(n_z):
                 zi = z_index[j]
                 for b in range(n_runs):
-                    V[n_x + j, b] = VOLTS[b, 1] if zi < 0 else MEAS[b, zi]
+                    V[n_x + j, b] = VQ[b] if zi < 0 else MEAS[zi, b]
             if k == 0:
                 # the plant starts at rest under the voltage held before the run (0 V), not
                 # under the ACC's first output: start the filters there
@@ -288,7 +268,7 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
         elif fdi_on and fdi_due:
             for b in range(n_runs):
                 for j in range(n_z):
-                    Z[b, j] = VOLTS[b, 1] if z_index[j] < 0 else MEAS[b, z_index[j]]
+                    Z[b, j] = VQ[b] if z_index[j] < 0 else MEAS[z_index[j], b]
             if k == 0:
                 # the plant starts at rest under the voltage held before the run (0 V), not
                 # under the ACC's first output: start the filters there
@@ -309,7 +289,7 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
                 if k == 0:
                     AD[b], AQ[b] = 0.0, 0.0
             else:
-                AD[b], AQ[b] = VOLTS[b, 0], VOLTS[b, 1]
+                AD[b], AQ[b] = VD[b], VQ[b]
             if vehicle:
                 LOAD[b] = plant.vehicle_load_row(X[b, layout.BETA], scenario[row, 1],
                                                  scenario[row, 2], scenario[row, 3], 0.0, p, b)
@@ -329,11 +309,11 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
                 true_out[b, i, 6] = TRUTH[M_Y_A, b]
                 true_out[b, i, 7] = TRUTH[M_F_E, b]
                 for s in range(N_MEASURED):
-                    meas_out[b, i, s] = MEAS[b, s]
+                    meas_out[b, i, s] = MEAS[s, b]
                 cmd_out[b, i, 0] = beta_cmd
                 cmd_out[b, i, 1] = STROKE[b]
-                cmd_out[b, i, 2] = VOLTS[b, 0]
-                cmd_out[b, i, 3] = VOLTS[b, 1]
+                cmd_out[b, i, 2] = VD[b]
+                cmd_out[b, i, 3] = VQ[b]
                 cmd_out[b, i, 4] = LOAD[b]
                 if batched_bank:
                     for j in range(n_r):
@@ -349,4 +329,4 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
         plant.step_batch_vector(X, AD, AQ, LOAD, C, CTF, h, n_sub, W, VF)
         if delay:
             for b in range(n_runs):
-                AD[b], AQ[b] = VOLTS[b, 0], VOLTS[b, 1]
+                AD[b], AQ[b] = VD[b], VQ[b]
