@@ -200,3 +200,48 @@ def test_one_compiled_closed_loop_serves_every_call(params, bank):
                    {"bank": bank, "faults": [parse_fault("y_a:bias:1e-3@0.001")]}):
         simulate(params, scenario, duration=0.002, **kwargs)
     assert len(closed_loop.run_batch.signatures) == 1, closed_loop.run_batch.signatures
+
+
+def _online_equals_offline(params, bank):
+    """The residuals and alarms the closed loop computes online equal the bank's
+    ResidualGenerator.run and DecisionLogic.evaluate on the run's own records (issue 7,
+    item 5), the filters started where the simulator starts them: at rest under 0 V."""
+    faults = [parse_fault("y_a:bias:5e-3@0.1"), parse_fault("omega_m:noise:2@0.2")]
+    ds = simulate(params, built_in("paper-reference"), bank=bank, faults=faults, seed=2,
+                  duration=0.3, options=SimulationOptions(decimation=1))
+    div = int(round(bank.sample_time * params.controller.current_rate))
+    Y = np.stack([ds[f"meas_{n}"].values[0, ::div] for n in bank.outputs], axis=-1)
+    U = ds["v_q"].values[0, ::div, None]
+    gen = bank.generator()
+    Ad, Bd, _, _ = gen.matrices
+    x0 = np.linalg.solve(np.eye(Ad.shape[0]) - Ad, Bd @ np.append(Y[0], 0.0))
+    offline = gen.run(Y, U, x0=x0)
+    online = np.stack([ds[f"r_{n}"].values[0, ::div] for n in bank.residual_names], axis=-1)
+    peak = np.abs(offline).max(axis=0)
+    assert np.all(np.abs(online - offline) <= 1e-12 * peak)
+    decided = bank.decision_logic().evaluate(offline)
+    alarms = np.stack([ds[f"alarm_{n}"].values[0, ::div] for n in bank.residual_names], axis=-1)
+    np.testing.assert_array_equal(alarms, decided.alarms)
+    assert alarms.any() and not alarms[0].any()   # the bias raised an alarm, not at the start
+    return ds
+
+
+def test_online_bank_equals_the_offline_generator_and_logic(params, bank):
+    from tvcfdi.sim.closed_loop import bank_runs_batched
+    from tvcfdi.sim.highfidelity import bank_arrays
+
+    arrays = bank_arrays(bank, 1.0 / params.controller.current_rate)
+    assert bank_runs_batched(arrays["M"], arrays["cfg"])   # the batched path
+    _online_equals_offline(params, bank)
+
+
+@pytest.mark.slow   # a second compilation of the closed loop (its general FDI path), ~40 s
+def test_general_bank_path_equals_the_offline_generator_and_logic(params, bank):
+    from tvcfdi.sim.closed_loop import bank_runs_batched
+    from tvcfdi.sim.highfidelity import bank_arrays
+
+    rms = bank.with_decision({"thresholds": list(bank.decision.thresholds), "filter": "rms",
+                              "window": 5, "persistence": 3})
+    arrays = bank_arrays(rms, 1.0 / params.controller.current_rate)
+    assert not bank_runs_batched(arrays["M"], arrays["cfg"])   # the general path
+    _online_equals_offline(params, rms)

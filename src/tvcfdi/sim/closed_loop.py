@@ -54,6 +54,14 @@ def _true_values(x, p, c, out):
     out[M_F_E] = plant.compliance_force_prepared(x, c)
 
 
+def bank_runs_batched(M: np.ndarray, cfg: np.ndarray) -> bool:
+    """Whether :func:`run_batch` runs a bank as one batch (:func:`_bank_rows_narrow`): fewer
+    than ``runtime.kernels.PAIRWISE_UNROLL`` columns and the decision filter "none" or
+    "lowpass" (the case-1 bank and every bank tvcfdi designs by default)."""
+    return (M.shape[1] < fdi.PAIRWISE_UNROLL
+            and int(fdi.decision_variant(cfg)) in (fdi.VARIANT_NONE, fdi.VARIANT_LOWPASS))
+
+
 @njit(cache=True, error_model="numpy")
 def _bank_rows_narrow(M, n_x, cfg, V, OUT, DT, RT, AT):
     """One sample of a narrow bank (fewer than 8 columns) with the decision filter "none" or
@@ -108,15 +116,20 @@ def _bank_rows_narrow(M, n_x, cfg, V, OUT, DT, RT, AT):
 
 @njit(cache=True)
 def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_faults, seeds,
-              scenario, n_command, n_ticks, n_sub, delay, fdi_on, fdi_div, M, n_x, P, z_index,
-              cfg, S, decimation, true_out, meas_out, cmd_out, r_out, alarm_out, iso_out):
+              scenario, n_command, n_ticks, n_sub, delay, fdi_on, general, fdi_div, M, n_x, P,
+              z_index, cfg, S, decimation, true_out, meas_out, cmd_out, r_out, alarm_out,
+              iso_out):
     """Simulate every run of the batch; write the decimated records (see the module docstring).
 
     Shapes: ``x0 (b, N_STATES)``, ``p (b, N_PLANT_PARAMS)``, ``gains (b, GAINS_SIZE)``,
     ``sensors (b, 6, 4)``, ``divisors (6,)`` (int), ``faults (b, n_max, 4)``, ``n_faults (b,)``,
     ``seeds (b, 2)`` (int: campaign seed, run index), ``scenario (n_cmd, 5)``; the bank
     ``M (n_r + n_x, n_x + n_z)``, ``P (n_x, n_z)``, ``z_index (n_z,)`` (int: measurement
-    column of each bank input, -1 for v_q), ``cfg``/``S`` its decision logic; outputs
+    column of each bank input, -1 for v_q), ``cfg``/``S`` its decision logic, ``general``
+    ``None`` where the bank runs as a batch (:func:`bank_runs_batched`; also without a bank)
+    and any array where it takes the general path (``runtime.kernels.monitor_rows``): numba
+    prunes the path not taken, so the general one (some 16 s to compile) is compiled only for
+    a bank that needs it; outputs
     ``true_out (b, n_rec, N_TRUE)``, ``meas_out (b, n_rec, 6)``, ``cmd_out (b, n_rec, 5)``,
     ``r_out``/``alarm_out (b, n_rec, n_r)``, ``iso_out (b, n_rec)`` (int).
 
@@ -181,12 +194,8 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
     for b in range(n_runs):
         fdi.decision_init(cfg, DSTATE[b])
     ALARMS = np.zeros((n_runs, n_r), dtype=np.bool_)
-    # a narrow bank with the decision filter "none" or "lowpass": every run's sample at once
-    # (_bank_rows_narrow), its arrays with the runs innermost
-    batched_bank = False
-    if fdi_on and n_v < fdi.PAIRWISE_UNROLL:
-        variant = fdi.decision_variant(cfg)
-        batched_bank = variant == fdi.VARIANT_NONE or variant == fdi.VARIANT_LOWPASS
+    # a batched bank (general is None): every run's sample at once (_bank_rows_narrow), its
+    # arrays with the runs innermost
     V = np.zeros((n_v, n_runs))
     OUT = np.zeros((n_x + n_r, n_runs))
     DT = np.zeros((n_d, n_runs))
@@ -250,7 +259,7 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
         # 3. the FDI bank on the measurements and the commanded v_q
         fdi_due = fdi_phase == 0
         fdi_phase = fdi_phase + 1 if fdi_phase + 1 < fdi_div else 0
-        if fdi_on and fdi_due and batched_bank:
+        if fdi_on and fdi_due and general is None:
             for j in range(n_z):
                 zi = z_index[j]
                 for b in range(n_runs):
@@ -265,7 +274,7 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
                     for j in range(n_x):
                         V[j, b] = xf1[j]
             _bank_rows_narrow(M, n_x, cfg, V, OUT, DT, RT, AT)
-        elif fdi_on and fdi_due:
+        if fdi_on and fdi_due and general is not None:
             for b in range(n_runs):
                 for j in range(n_z):
                     Z[b, j] = VQ[b] if z_index[j] < 0 else MEAS[z_index[j], b]
@@ -315,7 +324,7 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
                 cmd_out[b, i, 2] = VD[b]
                 cmd_out[b, i, 3] = VQ[b]
                 cmd_out[b, i, 4] = LOAD[b]
-                if batched_bank:
+                if general is None:
                     for j in range(n_r):
                         r_out[b, i, j] = RT[j, b]
                         alarms1[j] = AT[j, b] != 0.0

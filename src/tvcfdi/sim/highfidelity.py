@@ -261,10 +261,13 @@ def simulate(params: ParameterSet | Sequence[ParameterSet], scenario: Scenario, 
     r_out = np.zeros((n_runs, n_rec, n_r))
     alarm_out = np.zeros((n_runs, n_rec, n_r), dtype=np.bool_)
     iso_out = np.full((n_runs, n_rec), -2, dtype=np.int64)
+    # None: the bank (if any) runs as one batch; an array: the general path (compiled only then)
+    general = (None if bank is None or closed_loop.bank_runs_batched(arrays["M"], arrays["cfg"])
+               else np.ones(1))
     closed_loop.run_batch(
         x0, p, gains, sensors, divisors, options.sensors.speed_from_angle, fault_table,
         n_faults, seeds, table, n_command, n_ticks, options.n_sub, options.delay,
-        bank is not None, arrays["fdi_div"], arrays["M"], arrays["n_x"], arrays["P"],
+        bank is not None, general, arrays["fdi_div"], arrays["M"], arrays["n_x"], arrays["P"],
         arrays["z_index"], arrays["cfg"], arrays["S"], options.decimation, true_out,
         meas_out, cmd_out, r_out, alarm_out, iso_out)
 
