@@ -44,20 +44,11 @@ M_THETA, M_OMEGA, M_Y_A, M_I_Q, M_I_D, M_F_E = range(6)
 N_MEASURED = 6
 
 
-@njit(cache=True)
-def _true_values(x, p, c, out):
-    out[M_THETA] = x[layout.THETA_M]
-    out[M_OMEGA] = x[layout.OMEGA_M]
-    out[M_Y_A] = plant.stroke(x, p)
-    out[M_I_Q] = x[layout.I_Q]
-    out[M_I_D] = x[layout.I_D]
-    out[M_F_E] = plant.compliance_force_prepared(x, c)
-
-
 def bank_runs_batched(M: np.ndarray, cfg: np.ndarray) -> bool:
     """Whether :func:`run_batch` runs a bank as one batch (:func:`_bank_rows_narrow`): fewer
     than ``runtime.kernels.PAIRWISE_UNROLL`` columns and the decision filter "none" or
-    "lowpass" (the case-1 bank and every bank tvcfdi designs by default)."""
+    "lowpass". The case-1 bank (7 columns) runs batched; the case-3 and case-5 banks (15 and
+    11 columns) take the general path."""
     return (M.shape[1] < fdi.PAIRWISE_UNROLL
             and int(fdi.decision_variant(cfg)) in (fdi.VARIANT_NONE, fdi.VARIANT_LOWPASS))
 
