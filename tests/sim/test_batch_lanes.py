@@ -53,7 +53,7 @@ def test_smooth_friction_runs_take_the_scalar_path_with_the_same_bits():
 @pytest.mark.parametrize("latch", [True, False])
 def test_batched_bank_equals_monitor_rows(filt, latch):
     from tvcfdi.runtime import kernels as fdi
-    from tvcfdi.sim.closed_loop import _bank_rows_narrow
+    from tvcfdi.sim.closed_loop import _bank_rows_narrow, _narrow_alarm
 
     rng = np.random.default_rng(7)
     n_b, n_x, n_z, n_r, n_f = 21, 2, 5, 3, 3
@@ -73,18 +73,22 @@ def test_batched_bank_equals_monitor_rows(filt, latch):
                np.zeros(n_f, dtype=np.bool_))
     V = np.zeros((n_x + n_z, n_b))
     V[:n_x] = XF.T
-    OUT, DT = np.zeros((n_x + n_r, n_b)), np.zeros((n_d, n_b))
-    RT, AT = np.zeros((n_r, n_b)), np.zeros((n_r, n_b))
+    OUT = np.zeros((n_x + n_r, n_b))
+    E, COUNT, LATCH = (np.zeros((n_r, n_b)) for _ in range(3))
     alarmed = False
-    for _ in range(30):
+    for k in range(30):
         Z = rng.normal(size=(n_b, n_z))
         V[n_x:] = Z.T
         fdi.monitor_rows(M, n_x, cfg, S, Z, XF, DSTATE, R, ALARMS, ISO, *scratch)
-        _bank_rows_narrow(M, n_x, cfg, V, OUT, DT, RT, AT)
+        _bank_rows_narrow(M, n_x, cfg, V, OUT, E, COUNT, LATCH, k)
         np.testing.assert_array_equal(V[:n_x], XF.T)
-        np.testing.assert_array_equal(RT, R.T)
-        np.testing.assert_array_equal(AT != 0.0, ALARMS.T)
-        np.testing.assert_array_equal(DT[:1 + 3 * n_r], DSTATE.T[:1 + 3 * n_r])
+        np.testing.assert_array_equal(OUT[n_x:], R.T)
+        alarms = np.array([[_narrow_alarm(cfg, COUNT, LATCH, i, b) for b in range(n_b)]
+                           for i in range(n_r)])
+        np.testing.assert_array_equal(alarms, ALARMS.T)
+        for rows, mine in ((slice(1, 1 + n_r), E), (slice(1 + n_r, 1 + 2 * n_r), COUNT),
+                           (slice(1 + 2 * n_r, 1 + 3 * n_r), LATCH)):
+            np.testing.assert_array_equal(mine, DSTATE.T[rows])
         for b in range(n_b):
             assert fdi.isolate_index(S, ALARMS[b], scratch[-1]) == ISO[b]
         alarmed = alarmed or ALARMS.any()

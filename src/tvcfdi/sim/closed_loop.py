@@ -54,17 +54,20 @@ def bank_runs_batched(M: np.ndarray, cfg: np.ndarray) -> bool:
 
 
 @njit(cache=True, error_model="numpy")
-def _bank_rows_narrow(M, n_x, cfg, V, OUT, DT, RT, AT):
+def _bank_rows_narrow(M, n_x, cfg, V, OUT, E, COUNT, LATCH, seen):
     """One sample of a narrow bank (fewer than 8 columns) with the decision filter "none" or
     "lowpass", for every run at once, the runs innermost: ``V (n_v, b)`` the filter states
     (rows ``0 .. n_x - 1``, advanced in place) and the inputs (the rows after them), ``OUT
-    (n_x + n_r, b)`` scratch, ``DT (n_d, b)`` the decision states (the layout of
-    :func:`tvcfdi.runtime.kernels.decision_step`), the residuals into ``RT (n_r, b)`` and the
-    alarms into ``AT (n_r, b)`` (1.0 / 0.0). The same bits as
+    (n_x + n_r, b)`` the outputs (the residuals in its last ``n_r`` rows), the decision states
+    ``E``, ``COUNT``, ``LATCH (n_r, b)`` (the evaluation signal, the consecutive exceedances,
+    the latched alarm: rows ``1 + i``, ``1 + n_r + i``, ``1 + 2 n_r + i`` of
+    :func:`tvcfdi.runtime.kernels.decision_step`'s state) and ``seen`` the samples decided
+    before this one (the same for every run). The same bits as
     :func:`tvcfdi.runtime.kernels.monitor_rows`: each sum in the order of ``_dot_row`` below 8
     terms (from 0.0, left to right), each decision the arithmetic of ``_persist``; written as
-    loops over the runs, which vectorise. The isolation verdict is left to the caller (it has
-    no state: the simulator computes it when it records)."""
+    loops over the runs on separate arrays, which vectorise. The alarms
+    (:func:`_narrow_alarm`) and the isolation verdict have no state of their own: the
+    simulator computes them when it records."""
     n_rows, n_v = M.shape
     n_b = V.shape[1]
     n_r = n_rows - n_x
@@ -83,26 +86,31 @@ def _bank_rows_narrow(M, n_x, cfg, V, OUT, DT, RT, AT):
     lowpass = int(cfg[fdi.C_FILTER]) == fdi.FILTER_LOWPASS
     alpha = cfg[fdi.C_ALPHA]
     persistence = cfg[fdi.C_PERSISTENCE]
-    latch = cfg[fdi.C_LATCH] != 0.0
+    started = seen != 0
     for i in range(n_r):
         thr = cfg[fdi.C_THRESHOLDS + i]
         for b in range(n_b):
-            r = OUT[n_x + i, b]
-            RT[i, b] = r
-            a = abs(r)
-            prev = DT[1 + i, b]
-            filtered = a if DT[0, b] == 0.0 else prev + alpha * (a - prev)
+            a = abs(OUT[n_x + i, b])
+            prev = E[i, b]
+            filtered = prev + alpha * (a - prev) if started else a
             e = filtered if lowpass else a
-            DT[1 + i, b] = e
-            count = DT[1 + n_r + i, b] + 1.0 if e > thr else 0.0
-            DT[1 + n_r + i, b] = count
-            raw = count >= persistence
-            latched = 1.0 if raw else DT[1 + 2 * n_r + i, b]
-            DT[1 + 2 * n_r + i, b] = latched
-            alarm = (latched != 0.0) if latch else raw
-            AT[i, b] = 1.0 if alarm else 0.0
-    for b in range(n_b):
-        DT[0, b] += 1.0
+            E[i, b] = e
+            count = COUNT[i, b] + 1.0 if e > thr else 0.0
+            COUNT[i, b] = count
+            LATCH[i, b] = 1.0 if count >= persistence else LATCH[i, b]
+
+
+@njit(cache=True, inline="always")
+def _narrow_alarm(cfg, COUNT, LATCH, i, b):
+    """Residual ``i``'s alarm of run ``b`` after :func:`_bank_rows_narrow` (``_persist``'s
+    rule: latched, or the exceedance held for the persistence)."""
+    if cfg[fdi.C_LATCH] != 0.0:
+        alarm = LATCH[i, b] != 0.0
+    else:
+        alarm = COUNT[i, b] >= cfg[fdi.C_PERSISTENCE]
+    _ = COUNT.size
+    _ = LATCH.size
+    return alarm
 
 
 @njit(cache=True)
@@ -189,9 +197,10 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
     # arrays with the runs innermost
     V = np.zeros((n_v, n_runs))
     OUT = np.zeros((n_x + n_r, n_runs))
-    DT = np.zeros((n_d, n_runs))
-    RT = np.zeros((n_r, n_runs))
-    AT = np.zeros((n_r, n_runs))
+    E_NARROW = np.zeros((n_r, n_runs))
+    COUNT_NARROW = np.zeros((n_r, n_runs))
+    LATCH_NARROW = np.zeros((n_r, n_runs))
+    bank_samples = 0
     # 1-D scratch of one run's bank (copied from and back to the rows above)
     xf1 = np.zeros(n_x)
     z1 = np.zeros(n_z)
@@ -264,7 +273,9 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
                     fdi.generator_init(P, z_rest, xf1)
                     for j in range(n_x):
                         V[j, b] = xf1[j]
-            _bank_rows_narrow(M, n_x, cfg, V, OUT, DT, RT, AT)
+            _bank_rows_narrow(M, n_x, cfg, V, OUT, E_NARROW, COUNT_NARROW, LATCH_NARROW,
+                              bank_samples)
+            bank_samples += 1
         if fdi_on and fdi_due and general is not None:
             for b in range(n_runs):
                 for j in range(n_z):
@@ -317,8 +328,8 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
                 cmd_out[b, i, 4] = LOAD[b]
                 if general is None:
                     for j in range(n_r):
-                        r_out[b, i, j] = RT[j, b]
-                        alarms1[j] = AT[j, b] != 0.0
+                        r_out[b, i, j] = OUT[n_x + j, b]
+                        alarms1[j] = _narrow_alarm(cfg, COUNT_NARROW, LATCH_NARROW, j, b)
                         alarm_out[b, i, j] = alarms1[j]
                     iso_out[b, i] = fdi.isolate_index(S, alarms1, cand1)
                 else:
