@@ -93,3 +93,31 @@ def test_batched_sensor_samples_equal_the_scalar_model_in_every_lane():
                  np.ascontiguousarray(figures[:, :, 5:6]), s1, one)
     S.sense_rows(2, truth, filtered, figures, states, out)
     assert one[0] == out[5] and s1[0] == states[5]
+
+
+def test_batched_vehicle_load_equals_the_scalar_one_in_every_lane():
+    """vehicle_load_rows (the simulator's, one vectorised loop) gives each run the bits of
+    vehicle_load, also for a deflection beyond the sine's reduction (libm's path)."""
+    from tvcfdi.plant import layout as L
+    from tvcfdi.plant.parameters import pack_plant
+    from tvcfdi.tvc import load_params
+
+    rng = np.random.default_rng(11)
+    base = pack_plant(load_params(), load_at="nozzle")
+    n = 37
+    P = np.tile(base, (n, 1))
+    P[:, L.P_M_E] *= 1.0 + 0.2 * rng.random(n)
+    P[:, L.P_L_E] *= 1.0 + 0.2 * rng.random(n)
+    X = np.zeros((n, L.N_STATES))
+    X[:, L.BETA] = rng.normal(size=n) * 0.05
+    X[5, L.BETA] = 3.0 * math.pi / 4.0   # each quadrant of the reduction
+    X[6, L.BETA] = -2.0
+    X[7, L.BETA] = 1e3
+    X[8, L.BETA] = 2e5                   # beyond SIN_REDUCTION_LIMIT
+    out = np.empty(n)
+    a_x, a_z, pitch, offset = 35.0, -1.5, 0.02, 12.0
+    K.vehicle_load_rows(X, a_x, a_z, pitch, offset, P, out)
+    ref = np.array([K.vehicle_load(X[b, L.BETA], a_x, a_z, pitch, offset, P[b])
+                    for b in range(n)])
+    assert out.tobytes() == ref.tobytes()
+    assert abs(X[8, L.BETA]) > K.SIN_REDUCTION_LIMIT

@@ -35,7 +35,8 @@ signals
     ``compliance_force`` (F_e, what a load cell measures; ``compliance_force_prepared`` with
     the prepared constants), ``stroke`` (the nut position, what
     the LVDT measures), ``motor_torque``, ``transmission``, ``holding_torque``,
-    ``vehicle_load`` (the nozzle equation's load from vehicle accelerations).
+    ``vehicle_load`` (the nozzle equation's load from vehicle accelerations;
+    ``vehicle_load_rows`` for a batch, vectorised, the same bits).
 """
 
 from __future__ import annotations
@@ -1285,15 +1286,48 @@ def vehicle_load(beta, a_x, a_z, pitch_accel, offset_torque, p):
 
 
 @njit(cache=True, inline="always")
-def _vehicle_load(beta, a_x, a_z, pitch_accel, offset_torque, j_e, m_e, l_e):
+def _vehicle_load_sc(sin_beta, cos_beta, a_x, a_z, pitch_accel, offset_torque, j_e, m_e, l_e):
+    """The nozzle equation's load from the deflection's sine and cosine (one formula for
+    :func:`vehicle_load` and :func:`vehicle_load_rows`)."""
     jg = j_e + m_e * l_e ** 2
-    return (-jg * pitch_accel - m_e * l_e * (a_z * cos_reduced(beta) + a_x * sin_reduced(beta))
-            + offset_torque)
+    return -jg * pitch_accel - m_e * l_e * (a_z * cos_beta + a_x * sin_beta) + offset_torque
 
 
 @njit(cache=True, inline="always")
-def vehicle_load_row(beta, a_x, a_z, pitch_accel, offset_torque, P, b):
-    """:func:`vehicle_load` with the packed parameters of run ``b`` of ``P (n,
-    N_PLANT_PARAMS)`` (no view: the batched loop)."""
-    return _vehicle_load(beta, a_x, a_z, pitch_accel, offset_torque, P[b, P_J_E], P[b, P_M_E],
-                         P[b, P_L_E])
+def _vehicle_load(beta, a_x, a_z, pitch_accel, offset_torque, j_e, m_e, l_e):
+    return _vehicle_load_sc(sin_reduced(beta), cos_reduced(beta), a_x, a_z, pitch_accel,
+                            offset_torque, j_e, m_e, l_e)
+
+
+@njit(cache=True, inline="always")
+def _sin_cos_in_range(x):
+    """``(sin_reduced(x), cos_reduced(x))`` for ``|x| <= SIN_REDUCTION_LIMIT``, the same
+    arithmetic without their libm branch (both sides computed, one selected), so that a loop
+    over runs that calls it vectorises."""
+    n = math.floor(x * _INVPIO2 + 0.5)
+    y = (x - n * _PIO2_1) - n * _PIO2_1T
+    q = np.int64(n)
+    ks = kernel_sin(y)
+    kc = kernel_cos(y)
+    odd = (q & 1) != 0
+    vs = kc if odd else ks
+    vc = ks if odd else kc
+    return (-vs if (q & 2) != 0 else vs), (-vc if ((q + 1) & 2) != 0 else vc)
+
+
+@njit(cache=True)
+def vehicle_load_rows(X, a_x, a_z, pitch_accel, offset_torque, P, out):
+    """:func:`vehicle_load` of every run of a batch at its deflection ``X[b, BETA]`` (``X (n,
+    N_STATES)``, ``P (n, N_PLANT_PARAMS)``) into ``out (n,)``, the same bits: one vectorised
+    loop, then libm's sine and cosine for any deflection beyond ``SIN_REDUCTION_LIMIT``
+    (none that is physical)."""
+    n = X.shape[0]
+    for b in range(n):
+        s, c = _sin_cos_in_range(X[b, layout.BETA])
+        out[b] = _vehicle_load_sc(s, c, a_x, a_z, pitch_accel, offset_torque, P[b, P_J_E],
+                                  P[b, P_M_E], P[b, P_L_E])
+    for b in range(n):
+        if not abs(X[b, layout.BETA]) <= SIN_REDUCTION_LIMIT:
+            out[b] = _vehicle_load(X[b, layout.BETA], a_x, a_z, pitch_accel, offset_torque,
+                                   P[b, P_J_E], P[b, P_M_E], P[b, P_L_E])
+

@@ -301,10 +301,11 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
                     AD[b], AQ[b] = 0.0, 0.0
             else:
                 AD[b], AQ[b] = VD[b], VQ[b]
-            if vehicle:
-                LOAD[b] = plant.vehicle_load_row(X[b, layout.BETA], scenario[row, 1],
-                                                 scenario[row, 2], scenario[row, 3], 0.0, p, b)
-            else:
+        if vehicle:
+            plant.vehicle_load_rows(X, scenario[row, 1], scenario[row, 2], scenario[row, 3], 0.0,
+                                    p, LOAD)
+        else:
+            for b in range(n_runs):
                 LOAD[b] = direct
         record = rec_phase == 0
         rec_phase = rec_phase + 1 if rec_phase + 1 < decimation else 0
