@@ -1193,17 +1193,13 @@ def compliance_force_prepared(x, c):
 def compliance_force_row(X, C, b):
     """:func:`compliance_force_prepared` of run ``b``: ``X (n, N_STATES)``, ``C (n,
     N_DERIVED)`` (no view: the batched loop)."""
-    if C[b, C_COMPLIANT] != 0.0:
-        f = (C[b, C_KR] * (X[b, 6] - C[b, C_LA] * X[b, 0])
+    # both forces computed and one selected: no branch, so the caller's loop over the runs
+    # vectorises (and numba releases the arrays once, not on two paths)
+    f_rod = (C[b, C_KR] * (X[b, 6] - C[b, C_LA] * X[b, 0])
              + C[b, C_CR] * (X[b, 7] - C[b, C_LA] * X[b, 1]))
-    else:
-        f = (C[b, C_KS] * (C[b, C_LG] * X[b, 2] - C[b, C_LA] * X[b, 0])
-             + C[b, C_CS] * (C[b, C_LG] * X[b, 3] - C[b, C_LA] * X[b, 1]))
-    # both arrays used after the two paths: numba then releases them once, without the two
-    # atomic reference-count calls per array it pays when each path releases its own
-    _ = X.size
-    _ = C.size
-    return f
+    f_screw = (C[b, C_KS] * (C[b, C_LG] * X[b, 2] - C[b, C_LA] * X[b, 0])
+               + C[b, C_CS] * (C[b, C_LG] * X[b, 3] - C[b, C_LA] * X[b, 1]))
+    return f_rod if C[b, C_COMPLIANT] != 0.0 else f_screw
 
 
 @njit(cache=True)

@@ -215,9 +215,11 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
     ISO = np.full(n_runs, fdi.ISOLATE_NONE, dtype=np.int64)
     # which sensors of which run have a fault (the others skip the fault loop)
     FAULTED = np.zeros((n_runs, N_MEASURED), dtype=np.bool_)
+    SENSOR_FAULTED = np.zeros(N_MEASURED, dtype=np.bool_)
     for b in range(n_runs):
         for j in range(n_faults[b]):
             FAULTED[b, int(faults[b, j, chain.F_SENSOR])] = True
+            SENSOR_FAULTED[int(faults[b, j, chain.F_SENSOR])] = True
     phase = np.zeros(N_MEASURED, dtype=np.int64)  # ticks since each sensor's last sample
     due = np.zeros(N_MEASURED, dtype=np.bool_)
     fdi_phase = 0
@@ -240,15 +242,17 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
             if not due[s]:
                 continue
             chain.sense_rows(s, TRUTH, FILT, FIGURES, RNG, SAMPLE)
-            for b in range(n_runs):
-                value = SAMPLE[b]
-                if s == M_OMEGA and speed_from_angle:
-                    value = (MEAS[M_THETA, b] - PREV[b]) / (speed_div * dt) if k else 0.0
+            if s == M_OMEGA and speed_from_angle:
+                for b in range(n_runs):
+                    SAMPLE[b] = (MEAS[M_THETA, b] - PREV[b]) / (speed_div * dt) if k else 0.0
                     PREV[b] = MEAS[M_THETA, b]
-                if FAULTED[b, s]:
-                    value, RNG[b] = chain.faults_scalar(s, value, k, dt, faults, b, n_faults[b],
-                                                        MEMORY, RNG[b])
-                MEAS[s, b] = value
+            for b in range(n_runs):
+                MEAS[s, b] = SAMPLE[b]
+            if SENSOR_FAULTED[s]:   # the faults of the runs that have one on this sensor
+                for b in range(n_runs):
+                    if FAULTED[b, s]:
+                        MEAS[s, b], RNG[b] = chain.faults_scalar(s, MEAS[s, b], k, dt, faults, b,
+                                                                 n_faults[b], MEMORY, RNG[b])
         # 2. command shaping and the ACC
         row = min(k // n_command, n_cmd - 1)
         beta_cmd = scenario[row, 0]
