@@ -3,10 +3,12 @@ determinism, and the command line."""
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import numpy as np
 import pytest
+from numba.core import types
 from typer.testing import CliRunner
 
 from tvcfdi.cli import app
@@ -199,7 +201,12 @@ def test_one_compiled_closed_loop_serves_every_call(params, bank):
     for kwargs in ({"bank": bank}, {"bank": None},
                    {"bank": bank, "faults": [parse_fault("y_a:bias:1e-3@0.001")]}):
         simulate(params, scenario, duration=0.002, **kwargs)
-    assert len(closed_loop.run_batch.signatures) == 1, closed_loop.run_batch.signatures
+    # (a bank on the general FDI path is a second specialisation, by design: the slow test
+    # below; count the batched-path ones)
+    general = list(inspect.signature(closed_loop.run_batch.py_func).parameters).index("general")
+    batched = [sig for sig in closed_loop.run_batch.signatures
+               if isinstance(sig[general], types.NoneType)]
+    assert len(batched) == 1, batched
 
 
 def _online_equals_offline(params, bank):
