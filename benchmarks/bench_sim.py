@@ -76,6 +76,9 @@ def test_bench_batch(benchmark, setup):
     benchmark.extra_info["actuator_seconds_per_wall_second_range"] = [
         RUNS * DURATION / benchmark.stats.stats.max, RUNS * DURATION / benchmark.stats.stats.min]
     benchmark.extra_info["cpu_ns_per_tick_median"] = float(np.median(cpu)) / ticks * 1e9
+    # the CPU time moves less than the wall time when other jobs share the machine
+    benchmark.extra_info["cpu_ns_per_tick_range"] = [min(cpu) / ticks * 1e9,
+                                                     max(cpu) / ticks * 1e9]
     benchmark.extra_info["load_average"] = os.getloadavg()[0]
     assert ds.sizes["run"] == RUNS
 
