@@ -166,16 +166,31 @@ def kernel_cos(x):
 
 
 @njit(cache=True, inline="always")
+def _sin_cos_in_range(x):
+    """``(sin x, cos x)`` for ``|x| <= SIN_REDUCTION_LIMIT`` (the reduction of
+    :func:`sin_reduced` and :func:`cos_reduced`, which add libm beyond it): x = q pi/2 + y with
+    pi/2 in two parts, then the quadrant's polynomial. Without a branch (both polynomials
+    computed, one selected), so that a loop over runs that calls it vectorises; an unused
+    result costs nothing once inlined."""
+    n = math.floor(x * _INVPIO2 + 0.5)
+    y = (x - n * _PIO2_1) - n * _PIO2_1T
+    q = np.int64(n)
+    ks = kernel_sin(y)
+    kc = kernel_cos(y)
+    # sin(q pi/2 + y) for q mod 4 = 0, 1, 2, 3: sin y, cos y, -sin y, -cos y;
+    # cos(q pi/2 + y): cos y, -sin y, -cos y, sin y
+    odd = (q & 1) != 0
+    vs = kc if odd else ks
+    vc = ks if odd else kc
+    return (-vs if (q & 2) != 0 else vs), (-vc if ((q + 1) & 2) != 0 else vc)
+
+
+@njit(cache=True, inline="always")
 def sin_reduced(x):
     """sin(x), within 1 ulp of glibc's for |x| <= SIN_REDUCTION_LIMIT (math.sin beyond it)."""
     if not abs(x) <= SIN_REDUCTION_LIMIT:
         return math.sin(x)
-    n = math.floor(x * _INVPIO2 + 0.5)
-    y = (x - n * _PIO2_1) - n * _PIO2_1T
-    q = np.int64(n)
-    # sin(q pi/2 + y) for q mod 4 = 0, 1, 2, 3: sin y, cos y, -sin y, -cos y
-    v = kernel_cos(y) if (q & 1) != 0 else kernel_sin(y)
-    return -v if (q & 2) != 0 else v
+    return _sin_cos_in_range(x)[0]
 
 
 @njit(cache=True, inline="always")
@@ -183,12 +198,7 @@ def cos_reduced(x):
     """cos(x), within 1 ulp of glibc's for |x| <= SIN_REDUCTION_LIMIT (math.cos beyond it)."""
     if not abs(x) <= SIN_REDUCTION_LIMIT:
         return math.cos(x)
-    n = math.floor(x * _INVPIO2 + 0.5)
-    y = (x - n * _PIO2_1) - n * _PIO2_1T
-    q = np.int64(n)
-    # cos(q pi/2 + y) for q mod 4 = 0, 1, 2, 3: cos y, -sin y, -cos y, sin y
-    v = kernel_sin(y) if (q & 1) != 0 else kernel_cos(y)
-    return -v if ((q + 1) & 2) != 0 else v
+    return _sin_cos_in_range(x)[1]
 
 
 @njit(cache=True, inline="always")
@@ -905,11 +915,7 @@ def _stage_rigid(VF, CTF, n_tiles, yrow, orow, a):
             did = (vd - r_m * i_d + l_x * w_e * i_q) * inv_l
             diq = (vq - r_m * i_q - l_x * w_e * i_d - CTF[c0 + C_PSIB * LANES] * w_e) * inv_l
             tcog = CTF[c0 + C_TCOG * LANES]
-            arg = CTF[c0 + C_NCOG * LANES] * theta
-            n = math.floor(arg * _INVPIO2 + 0.5)
-            y = (arg - n * _PIO2_1) - n * _PIO2_1T
-            v = kernel_cos(y) if (n & 1) != 0 else kernel_sin(y)
-            sine = -v if (n & 2) != 0 else v
+            sine, _ = _sin_cos_in_range(CTF[c0 + C_NCOG * LANES] * theta)
             t_cog = -tcog * sine if tcog != 0.0 else 0.0
             t_drive = CTF[c0 + C_KT * LANES] * i_q + t_cog + CTF[c0 + C_LOADM * LANES] * load
             d_s = lg * theta - la * beta
@@ -1293,22 +1299,6 @@ def _vehicle_load_sc(sin_beta, cos_beta, a_x, a_z, pitch_accel, offset_torque, j
 def _vehicle_load(beta, a_x, a_z, pitch_accel, offset_torque, j_e, m_e, l_e):
     return _vehicle_load_sc(sin_reduced(beta), cos_reduced(beta), a_x, a_z, pitch_accel,
                             offset_torque, j_e, m_e, l_e)
-
-
-@njit(cache=True, inline="always")
-def _sin_cos_in_range(x):
-    """``(sin_reduced(x), cos_reduced(x))`` for ``|x| <= SIN_REDUCTION_LIMIT``, the same
-    arithmetic without their libm branch (both sides computed, one selected), so that a loop
-    over runs that calls it vectorises."""
-    n = math.floor(x * _INVPIO2 + 0.5)
-    y = (x - n * _PIO2_1) - n * _PIO2_1T
-    q = np.int64(n)
-    ks = kernel_sin(y)
-    kc = kernel_cos(y)
-    odd = (q & 1) != 0
-    vs = kc if odd else ks
-    vc = ks if odd else kc
-    return (-vs if (q & 2) != 0 else vs), (-vc if ((q + 1) & 2) != 0 else vc)
 
 
 @njit(cache=True)
