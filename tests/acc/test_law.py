@@ -96,7 +96,12 @@ def test_compiled_and_interpreted_law_agree_bit_for_bit(gains, saturate, shape):
         assert a.tobytes() == b.tobytes()
     V, S, refs = compiled
     if saturate:  # the sequence reached every limit, so the test covers the clipped branches
-        assert np.any(np.abs(V[:, 1]) == gains.voltage_limit)
+        magnitude = np.hypot(V[:, 0], V[:, 1])
+        # the voltage vector stays in the inverter's circle (within the plant's 1e-12 slack, so
+        # the inverter applies it unchanged) and reaches it with the q axis clipped
+        assert magnitude.max() <= gains.voltage_limit * (1 + 1e-12)
+        on_circle = np.abs(magnitude - gains.voltage_limit) <= 1e-12 * gains.voltage_limit
+        assert np.any(on_circle & (np.abs(V[:, 1]) > 0) & (np.abs(V[:, 0]) > 0))
         assert np.any(np.abs(V[:, 0]) == gains.voltage_limit)
         assert np.any(np.abs(S[:, law.S_CURRENT_REF]) == gains.current_limit)
         assert np.any(np.abs(S[:, law.S_SPEED_REF]) == gains.speed_limit)
@@ -188,20 +193,49 @@ def test_linear_closed_loop_is_unchanged(params, monkeypatch, saturate):
 # ---------------------------------------------------------------- the d axis
 
 
-def test_d_axis_is_the_q_current_pi_with_zero_reference(gains):
-    # stroke = y_a = omega = 0 keeps the current reference at 0, so v_q = PI(0 - i_q): feeding
-    # i_d the same sequence must give v_d = v_q bit for bit
+def test_d_axis_is_the_current_pi_with_zero_reference_and_priority(gains):
+    # stroke = y_a = omega = 0 keeps the current reference at 0, so both axes run PI(0 - i) on
+    # the same sequence: the d axis is the old single-axis PI with the whole voltage limit, and
+    # the q axis gets what the d axis leaves of the inverter's circle
     rng = np.random.default_rng(3)
     n = 5000
     i = 40.0 * rng.standard_normal(n)
     i[1000:3000] = 25.0  # a long push: saturation and anti-windup
+    limit = gains.voltage_limit
     for saturate in (True, False):
         ctrl = CascadeController(gains, saturate=saturate)
         out = np.array([ctrl.tick_dq(0.0, 0.0, 0.0, x, x) for x in i])
-        assert out[:, 0].tobytes() == out[:, 1].tobytes()
-        assert np.any(np.abs(out[:, 0]) == gains.voltage_limit) == saturate
+        old = OldCascadeController(gains, saturate)
+        single_axis = np.array([old.tick(0.0, 0.0, 0.0, x) for x in i])
+        assert out[:, 0].tobytes() == single_axis.tobytes()
+        assert np.any(np.abs(out[:, 0]) == limit) == saturate
+        if not saturate:
+            assert out[:, 1].tobytes() == out[:, 0].tobytes()
+            continue
+        # d-axis priority: |v_q| <= sqrt(limit^2 - v_d^2), with equality where q was clipped
+        room = np.sqrt(limit**2 - out[:, 0] ** 2)
+        assert np.all(np.abs(out[:, 1]) <= room)
+        clipped = (np.abs(out[:, 1]) == room) & (np.abs(out[:, 0]) < limit)
+        assert clipped.sum() > 10
+        assert np.hypot(out[:, 0], out[:, 1]).max() <= limit * (1 + 1e-12)
     ctrl = CascadeController(gains)
     assert ctrl.tick_dq(1e-3, 0.0, 0.0, 0.0, 0.0)[0] == 0.0
+
+
+def test_voltage_limit_is_the_inverters_circle(params, gains):
+    # the ACC's voltage limit is the plant inverter's SVPWM radius, V_dc / sqrt(2) in this
+    # project's power-invariant dq scaling (191 V on 270 V), not the bus voltage itself
+    assert gains.voltage_limit == params.limits.dq_voltage_limit
+    assert gains.voltage_limit == pytest.approx(270.0 / math.sqrt(2.0), rel=1e-15)
+    from tvcfdi.plant.kernels import inverter_limit
+
+    rng = np.random.default_rng(5)
+    ctrl = CascadeController(gains)
+    for k in range(20_000):  # hard pushes on both axes: the vector sits on the circle
+        i_q, i_d = (60.0 * rng.standard_normal(2)) if k % 400 < 200 else (0.0, 0.0)
+        v_d, v_q = ctrl.tick_dq(0.0, 0.0, 0.0, i_q, i_d)
+        applied = inverter_limit(v_d, v_q, params.limits.dc_bus_voltage)
+        assert applied == (v_d, v_q)  # what the ACC commands is what the inverter applies
 
 
 # ---------------------------------------------------------------- command shaping

@@ -44,7 +44,9 @@ class CascadeGains:
 
     The command shaping takes the GNC rate ``command_rate`` [Hz], the lever arm
     ``lever_arm`` = L_a [m] (stroke = L_a beta) and the deflection and deflection-rate limits
-    [rad, rad/s]: the stroke and speed limits over L_a.
+    [rad, rad/s]: the stroke and speed limits over L_a. ``voltage_limit`` [V] is the radius of
+    the inverter's voltage circle ``|(v_d, v_q)|`` (``limits.dq_voltage_limit``, the SVPWM
+    limit), ``current_limit`` [A] and ``speed_limit`` [rad/s] bound the loops' references.
 
     Examples
     --------
@@ -125,7 +127,7 @@ def tune_cascade(params: ParameterSet, *, command_rate: float = COMMAND_RATE) ->
         speed_kp=speed_kp, speed_ki=speed_kp * w_s / 4.0,
         position_kp=w_p / params.L_g,
         current_rate=c.current_rate, speed_rate=c.speed_rate, position_rate=c.position_rate,
-        voltage_limit=params.limits.dc_bus_voltage, current_limit=params.limits.current,
+        voltage_limit=params.limits.dq_voltage_limit, current_limit=params.limits.current,
         speed_limit=params.limits.speed / params.L_g,
         command_rate=float(command_rate), lever_arm=params.nozzle.L_a,
         deflection_limit=params.limits.stroke / params.nozzle.L_a,

@@ -38,9 +38,11 @@ Per current-loop tick ``k``:
    k_e / (k_s L_a^2) = 0.05 % of the stroke for callisto_class);
 2. ``acc_tick(state, g, stroke_ref, y_a, omega_m, i_q, i_d, out)``: every ``G_N_POSITION``
    ticks the position P loop sets the speed reference, every ``G_N_SPEED`` ticks the speed PI
-   sets the current reference, and every tick the q-axis current PI gives ``v_q`` and the d-axis
-   current PI (same gains, reference i_d = 0) gives ``v_d``: ``out[0] = v_d``,
-   ``out[1] = v_q``. With i_d = 0 measured, ``v_d = 0`` exactly. The counter then advances.
+   sets the current reference, and every tick the d-axis current PI (reference i_d = 0) gives
+   ``v_d`` and the q-axis current PI (same gains) ``v_q``: ``out[0] = v_d``, ``out[1] = v_q``.
+   The voltage vector is limited to the inverter's circle ``|(v_d, v_q)| <= G_VOLTAGE_LIMIT``
+   with the d axis first (``|v_q| <= sqrt(G_VOLTAGE_LIMIT^2 - v_d^2)``). With i_d = 0 measured,
+   ``v_d = 0`` exactly and the q-axis bound is the limit itself. The counter then advances.
 
 Call :func:`shape_command` before :func:`acc_tick` of the same tick (it reads the counter that
 ``acc_tick`` advances).
@@ -53,6 +55,7 @@ of ``n`` runs and a run index ``b`` (the simulator's layout, the runs innermost)
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -217,10 +220,17 @@ def tick_column(S, G, b, stroke_ref, y_a, omega_m, i_q, i_d):
                               saturate)
         S[S_CURRENT_REF, b] = i_ref
         S[S_INT_SPEED, b] = integral
-    v_q, int_q = _pi(S[S_CURRENT_REF, b] - i_q, G[G_CURRENT_KP, b], G[G_CURRENT_KI, b],
-                     G[G_CURRENT_DT, b], S[S_INT_Q, b], G[G_VOLTAGE_LIMIT, b], saturate)
+    # the inverter's limit is a circle |(v_d, v_q)| <= G_VOLTAGE_LIMIT: the d axis (which holds
+    # i_d = 0 against the cross-coupling) has priority and the q axis gets what is left, so the
+    # anti-windup of both sees the saturation the plant has (sqrt(V * V) == V exactly, so with
+    # v_d = 0 the q-axis bound is the limit itself)
+    limit = G[G_VOLTAGE_LIMIT, b]
     v_d, int_d = _pi(0.0 - i_d, G[G_CURRENT_KP, b], G[G_CURRENT_KI, b], G[G_CURRENT_DT, b],
-                     S[S_INT_D, b], G[G_VOLTAGE_LIMIT, b], saturate)
+                     S[S_INT_D, b], limit, saturate)
+    left = limit * limit - v_d * v_d
+    v_q, int_q = _pi(S[S_CURRENT_REF, b] - i_q, G[G_CURRENT_KP, b], G[G_CURRENT_KI, b],
+                     G[G_CURRENT_DT, b], S[S_INT_Q, b], math.sqrt(left) if left > 0.0 else 0.0,
+                     saturate)
     S[S_INT_Q, b] = int_q
     S[S_INT_D, b] = int_d
     S[S_V_Q, b] = v_q

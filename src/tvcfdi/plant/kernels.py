@@ -94,6 +94,7 @@ from tvcfdi.plant.layout import (
     P_VISCOUS_FRICTION,
     SLIP,
 )
+from tvcfdi.tvc.params import SVPWM_DQ_VOLTAGE_FACTOR
 
 #: The layout these kernels were written for. Numba folds the layout's integers into the cached
 #: machine code and does not notice when layout.py changes; a mismatch here means: update the
@@ -105,8 +106,9 @@ if layout.signature() != BUILT_FOR_LAYOUT:  # pragma: no cover - a development-t
                       "and BUILT_FOR_LAYOUT")
 
 #: SVPWM: phase amplitude <= v_dc / sqrt(3), i.e. |v_dq| <= sqrt(3/2) v_dc / sqrt(3) in the
-#: power-invariant dq scaling of this project (docs/plant.md, "Motor").
-DQ_VOLTAGE_LIMIT_FACTOR = 1.0 / math.sqrt(2.0)
+#: power-invariant dq scaling of this project (docs/plant.md, "Inverter"); the ACC limits its
+#: voltage vector at the same radius (tvcfdi.tvc.params.Limits.dq_voltage_limit).
+DQ_VOLTAGE_LIMIT_FACTOR = SVPWM_DQ_VOLTAGE_FACTOR
 
 #: relative slack of the voltage limit (keeps inverter_limit idempotent under rounding)
 LIMIT_SLACK = 1e-12

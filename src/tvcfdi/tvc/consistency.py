@@ -74,8 +74,9 @@ def budgets(params: ParameterSet) -> list[Budget]:
         Budget("torque for the force limit", torque_needed, m.k_t * lim.current, "N m",
                "k_t * current limit must give L_g * force / eta_direct (Eq. 2)"),
         Budget("bus voltage at full speed and current",
-               m.k_t * motor_speed + m.R_m * lim.current, lim.dc_bus_voltage, "V",
-               "back-EMF k_t*omega_max plus R_m*I_max must stay under the DC bus"),
+               m.k_t * motor_speed + m.R_m * lim.current, lim.dq_voltage_limit, "V",
+               "back-EMF k_t*omega_max plus R_m*I_max must stay within the inverter's voltage "
+               "circle, dc_bus_voltage / sqrt(2) (SVPWM)"),
         Budget("structural mode separation", MODE_SEPARATION * params.controller.position_bandwidth,
                mode_hz, "Hz",
                f"the load resonance must lie {MODE_SEPARATION:g}x above the position bandwidth"),

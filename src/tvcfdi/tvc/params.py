@@ -36,6 +36,10 @@ from tvcfdi.errors import MISSING, FieldError, InputError, Problem, problems_fro
 
 DEFAULT_PARAMS = "callisto_class"
 
+#: ``|v_dq| <= V_dc / sqrt(2)``: SVPWM's phase amplitude ``V_dc/sqrt(3)`` in power-invariant dq
+#: (``|v_dq| = sqrt(3/2)`` times the phase amplitude). See :attr:`Limits.dq_voltage_limit`.
+SVPWM_DQ_VOLTAGE_FACTOR = 1.0 / math.sqrt(2.0)
+
 #: The content-hash definition this tvcfdi writes (1: tvcfdi 0.1, values + name/description).
 HASH_SCHEME = 2
 #: Hex digits of a printed hash.
@@ -136,6 +140,24 @@ class Limits(_Group):
     speed: float = _q("m/s", "maximum stroke speed", gt=0)
     dc_bus_voltage: float = _q("V", "DC bus voltage", gt=0)
     current: float = _q("A", "maximum quadrature current", gt=0)
+
+    @property
+    def dq_voltage_limit(self) -> float:
+        """Largest voltage vector ``|(v_d, v_q)|`` the inverter can apply [V].
+
+        SVPWM in its linear range gives a phase-voltage amplitude of at most ``V_dc/sqrt(3)``;
+        in the power-invariant dq scaling of this project (docs/plant.md, "Inverter") that is
+        ``V_dc / sqrt(2)``: 190.9 V on a 270 V bus. The plant's inverter and the ACC's current
+        loops both limit at this radius, so the controller's anti-windup sees the saturation the
+        plant has.
+
+        Examples
+        --------
+        >>> from tvcfdi.tvc import load_params
+        >>> round(load_params().limits.dq_voltage_limit, 2)
+        190.92
+        """
+        return self.dc_bus_voltage * SVPWM_DQ_VOLTAGE_FACTOR
 
 
 class Controller(_Group):
