@@ -69,29 +69,41 @@ def test_batched_sensor_samples_equal_the_scalar_model_in_every_lane():
     n = 37
     rng = np.random.default_rng(2)
     truth = rng.normal(size=(6, n))
+    before = rng.normal(size=(6, n))
     filtered = rng.normal(size=(6, n))
-    figures = np.zeros((4, 6, n))
+    figures = np.zeros((S.SENSOR_COLUMNS, 6, n))
     figures[S.S_RESOLUTION] = np.where(rng.random((6, n)) < 0.7, 1e-3, 0.0)
     figures[S.S_NOISE] = np.where(rng.random((6, n)) < 0.7, 0.01, 0.0)
-    figures[S.S_ALPHA] = rng.random((6, n)) * 0.5
+    figures[S.S_ALPHA] = rng.random((6, n)) * 0.9
+    figures[S.S_LAG] = figures[S.S_ALPHA] + rng.random((6, n)) * (1 - figures[S.S_ALPHA])
     figures[S.S_OFFSET] = rng.normal(size=(6, n)) * 1e-3
     states = rng.integers(0, 2**63, n, dtype=np.uint64)
-    out = np.zeros(n)
-    f_ref, s_ref, o_ref = filtered.copy(), states.copy(), np.zeros(n)
-    for sensor in range(6):
-        S.sense_rows(sensor, truth, filtered, figures, states, out)
+    # the lags, every sensor of every run in one call
+    f_ref = filtered.copy()
+    for s in range(6):
         for b in range(n):
-            o_ref[b], f_ref[sensor, b], s_ref[b] = S.sense_scalar(
-                truth[sensor, b], *figures[:, sensor, b], f_ref[sensor, b], s_ref[b])
-        np.testing.assert_array_equal(out, o_ref)
+            f_ref[s, b] = S.lag_scalar(f_ref[s, b], before[s, b], truth[s, b],
+                                       figures[S.S_ALPHA, s, b], figures[S.S_LAG, s, b])
+    S.lag_rows(truth, before, filtered, figures)
     np.testing.assert_array_equal(filtered, f_ref)
+    np.testing.assert_array_equal(before, truth)
+    # the samples, sensor by sensor
+    out = np.zeros(n)
+    s_ref, o_ref = states.copy(), np.zeros(n)
+    for sensor in range(6):
+        S.sense_rows(sensor, filtered, figures, states, out)
+        for b in range(n):
+            o_ref[b], s_ref[b] = S.sample_scalar(
+                filtered[sensor, b], figures[S.S_RESOLUTION, sensor, b],
+                figures[S.S_NOISE, sensor, b], figures[S.S_OFFSET, sensor, b], s_ref[b])
+        np.testing.assert_array_equal(out, o_ref)
     np.testing.assert_array_equal(states, s_ref)
     # a run's sample does not depend on the batch it is in
     one = np.zeros(1)
-    f1, s1 = filtered[:, 5:6].copy(), states[5:6].copy()
-    S.sense_rows(2, np.ascontiguousarray(truth[:, 5:6]), f1,
+    s1 = states[5:6].copy()
+    S.sense_rows(2, np.ascontiguousarray(filtered[:, 5:6]),
                  np.ascontiguousarray(figures[:, :, 5:6]), s1, one)
-    S.sense_rows(2, truth, filtered, figures, states, out)
+    S.sense_rows(2, filtered, figures, states, out)
     assert one[0] == out[5] and s1[0] == states[5]
 
 

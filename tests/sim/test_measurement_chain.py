@@ -52,25 +52,65 @@ def test_compiled_and_interpreted_streams_agree_bit_for_bit():
 def test_sensor_model_by_hand():
     rng = np.zeros(1, dtype=np.uint64)
     # pure quantisation: 0.26 on a 0.1 grid reads 0.3; 0.24 reads 0.2; negative rounds too
-    row = np.array([0.1, 0.0, 0.0, 0.0])
-    state = np.zeros(1)
-    assert [round(kernels.sense(v, row, state, 0, rng), 12) for v in (0.26, 0.24, -0.26)] == \
-        [0.3, 0.2, -0.3]
-    # first-order lag: a step reaches 1 - alpha^k after k samples
-    alpha = math.exp(-2 * math.pi * 100.0 * 1e-3)
-    row = np.array([0.0, 0.0, alpha, 0.0])
-    state = np.zeros(1)
-    out = [kernels.sense(1.0, row, state, 0, rng) for _ in range(5)]
-    np.testing.assert_allclose(out, 1 - alpha ** np.arange(1, 6), rtol=1e-14)
+    row = np.zeros(kernels.SENSOR_COLUMNS)
+    row[kernels.S_RESOLUTION] = 0.1
+    assert [round(kernels.sense(v, row, np.array([v, v]), rng), 12)
+            for v in (0.26, 0.24, -0.26)] == [0.3, 0.2, -0.3]
+    # the offset adds before the quantiser: 0.22 + 0.05 reads 0.3
+    row[kernels.S_OFFSET] = 0.05
+    assert round(kernels.sense(0.22, row, np.array([0.22, 0.22]), rng), 12) == 0.3
+
+
+def _lag_row(bandwidth, h):
+    tau = 1.0 / (2 * math.pi * bandwidth)
+    row = np.zeros(kernels.SENSOR_COLUMNS)
+    row[kernels.S_ALPHA] = math.exp(-h / tau)
+    row[kernels.S_LAG] = tau * -math.expm1(-h / tau) / h
+    return row, tau
+
+
+@pytest.mark.parametrize("bandwidth", [500.0, 5000.0, 20.0])
+def test_sensor_lag_reads_a_ramp_exactly_tau_late(bandwidth):
+    # tau y' = u - y with u = c t: y = c (t - tau) once settled, for any tau against the tick
+    # (the LVDT's 318 us is 6.4 ticks of 50 us; the current sensor's 32 us less than one)
+    h, c = 50e-6, 3.0
+    row, tau = _lag_row(bandwidth, h)
+    rng = np.zeros(1, dtype=np.uint64)
+    lag = np.array([c * (-h - tau), -c * h])   # settled on the ramp at the tick before 0
+    got = np.array([kernels.sense(c * k * h, row, lag, rng) for k in range(400)])
+    want = c * (np.arange(400) * h - tau)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * c * 400 * h)
+
+
+def test_sensor_lag_follows_a_sine_with_the_first_order_gain_and_phase():
+    # a sine at the bandwidth: gain 1/sqrt 2, phase -45 degrees. The update is exact for an
+    # input linear between ticks, so its error is at most the linear interpolation's,
+    # (w h)^2 / 8 of the amplitude (the lag's impulse response is positive with unit area)
+    f_b, h = 500.0, 50e-6
+    row, tau = _lag_row(f_b, h)
+    w = 2 * math.pi * f_b
+    rng = np.zeros(1, dtype=np.uint64)
+    t = np.arange(4000) * h
+    u = np.sin(w * t)
+    lag = np.zeros(2)
+    got = np.array([kernels.sense(x, row, lag, rng) for x in u])
+    settled = t > 10 * tau
+    want = np.sin(w * t - math.pi / 4) / math.sqrt(2)
+    error = np.abs(got - want)[settled].max()
+    assert error <= (w * h) ** 2 / 8
 
 
 def test_sensor_rows_follow_the_parameter_set():
     p = load_params()
     rows = pack_sensors(p)
     i = SIM_SENSORS.index("y_a")
-    ts = sensor_divisors(p)[i] / p.controller.current_rate
-    assert rows[i, 0] == p.sensors.y_a.resolution and rows[i, 1] == p.sensors.y_a.noise
-    assert rows[i, 2] == pytest.approx(math.exp(-2 * math.pi * p.sensors.y_a.bandwidth * ts))
+    h = 1.0 / p.controller.current_rate   # the lag runs every tick, whatever the sample rate
+    tau = 1.0 / (2 * math.pi * p.sensors.y_a.bandwidth)
+    assert rows[i, kernels.S_RESOLUTION] == p.sensors.y_a.resolution
+    assert rows[i, kernels.S_NOISE] == p.sensors.y_a.noise
+    assert rows[i, kernels.S_ALPHA] == pytest.approx(math.exp(-h / tau), rel=1e-15)
+    assert rows[i, kernels.S_LAG] == pytest.approx(tau * (1 - math.exp(-h / tau)) / h,
+                                                   rel=1e-12)
     assert sensor_divisors(p)[SIM_SENSORS.index("omega_m")] == round(
         p.controller.current_rate / p.controller.speed_rate)
     assert (pack_sensors(p, SensorOptions(ideal=True)) == 0).all()
@@ -86,12 +126,11 @@ def test_each_fault_kind_changes_its_signal_from_its_onset_sample_only(kind):
     clean = 1.0 + 0.01 * np.arange(n)          # a changing signal, so stuck-at shows
     out = {name: np.empty(n) for name in SIM_SENSORS}
     memory = np.full(1, np.nan)
-    rng = np.zeros(1, dtype=np.uint64)
-    kernels.rng_seed(3, 0, rng)
+    streams = np.array([kernels.fault_stream(3, 0, 0)], dtype=np.uint64)
     for k in range(n):
         for s, name in enumerate(SIM_SENSORS):
             out[name][k] = kernels.apply_faults(s, clean[k], k, dt, table[0], int(count[0]),
-                                                memory, rng)
+                                                memory, streams)
     for name in SIM_SENSORS:
         if name != "y_a":
             np.testing.assert_array_equal(out[name], clean)       # other sensors untouched
@@ -120,7 +159,7 @@ def test_faults_on_one_sensor_apply_in_order():
     table, count = pack_faults([[FaultSpec("i_q", "gain", 1.0, 0.0),
                                  FaultSpec("i_q", "bias", 1.0, 0.0)]], dt)
     got = kernels.apply_faults(SIM_SENSORS.index("i_q"), 2.0, 0, dt, table[0], 2,
-                               np.full(2, np.nan), np.zeros(1, dtype=np.uint64))
+                               np.full(2, np.nan), np.zeros(2, dtype=np.uint64))
     assert got == 2.0 * 2.0 + 1.0
 
 

@@ -2,11 +2,12 @@
 
 One numba kernel, :func:`run_batch`, simulates a batch of runs tick by tick at the current-loop
 rate (issue 7, items 1-6). Every run has its own packed plant parameters, controller gains,
-sensor figures, faults and random stream; the scenario (GNC command and vehicle motion) and
+sensor figures, faults and random streams; the scenario (GNC command and vehicle motion) and
 the FDI bank are shared. Per tick ``k`` and run:
 
-1. the sensors due at ``k`` sample the true plant (each at its loop's rate, then the faults
-   on them); the others hold their last sample;
+1. every sensor's analogue lag advances on the true plant; the sensors due at ``k`` sample
+   their lag's output (each at its loop's rate, then the faults on them); the others hold
+   their last sample;
 2. the GNC command (100 Hz, held) is shaped into the stroke reference and the ACC computes
    ``(v_d, v_q)`` from the measurements (:mod:`tvcfdi.acc.law`, the same code as
    :class:`~tvcfdi.acc.cascade.CascadeController`);
@@ -121,7 +122,7 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
     """Simulate every run of the batch; write the decimated records (see the module docstring).
 
     Shapes: ``x0 (b, N_STATES)``, ``p (b, N_PLANT_PARAMS)``, ``gains (b, GAINS_SIZE)``,
-    ``sensors (b, 6, 4)``, ``divisors (6,)`` (int), ``faults (b, n_max, 4)``, ``n_faults (b,)``,
+    ``sensors (b, 6, 5)``, ``divisors (6,)`` (int), ``faults (b, n_max, 4)``, ``n_faults (b,)``,
     ``seeds (b, 2)`` (int: campaign seed, run index), ``scenario (n_cmd, 5)``; the bank
     ``M (n_r + n_x, n_x + n_z)``, ``P (n_x, n_z)``, ``z_index (n_z,)`` (int: measurement
     column of each bank input, -1 for v_q), ``cfg``/``S`` its decision logic, ``general``
@@ -154,6 +155,7 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
     ACC = np.zeros((law.ACC_STATE_SIZE, n_runs))
     GAINS = np.empty((law.GAINS_SIZE, n_runs))
     RNG = np.zeros(n_runs, dtype=np.uint64)
+    FAULT_RNG = np.zeros((n_runs, n_max), dtype=np.uint64)   # each fault's own stream
     rng = np.zeros(1, dtype=np.uint64)
     for b in range(n_runs):
         plant.prepare_into(p[b], C[b])
@@ -161,15 +163,19 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
             GAINS[j, b] = gains[b, j]
         chain.rng_seed(seeds[b, 0], seeds[b, 1], rng)
         RNG[b] = rng[0]
+        for j in range(n_max):
+            FAULT_RNG[b, j] = chain.fault_stream(seeds[b, 0], seeds[b, 1], j)
     # the sensors' arrays with the runs innermost (chain.sense_rows vectorises over them):
-    # the figures (4, 6, b), the true values and the filter states (6, b), one sensor's samples
-    FIGURES = np.empty((4, N_MEASURED, n_runs))
+    # the figures (5, 6, b), the true values, last tick's and the lags' states (6, b), one
+    # sensor's samples
+    FIGURES = np.empty((sensors.shape[2], N_MEASURED, n_runs))
     for b in range(n_runs):
         for s in range(N_MEASURED):
-            for j in range(4):
+            for j in range(sensors.shape[2]):
                 FIGURES[j, s, b] = sensors[b, s, j]
     FILT = np.zeros((N_MEASURED, n_runs))
     TRUTH = np.zeros((N_MEASURED, n_runs))
+    TRUTH_BEFORE = np.zeros((N_MEASURED, n_runs))
     SAMPLE = np.zeros(n_runs)
     MEAS = np.zeros((N_MEASURED, n_runs))   # the measurements, the runs innermost
     MEMORY = np.full((n_runs, n_max), np.nan)
@@ -236,12 +242,16 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
             TRUTH[M_I_Q, b] = X[b, layout.I_Q]
             TRUTH[M_I_D, b] = X[b, layout.I_D]
             TRUTH[M_F_E, b] = plant.compliance_force_row(X, C, b)
-        # sensor by sensor, each over all runs (a run's random draws keep their order: its
-        # sensors in turn, each sample's noise and then its faults' draws)
+        if k == 0:   # the sensors' lags start at rest, at the initial true values
+            FILT[:] = TRUTH
+            TRUTH_BEFORE[:] = TRUTH
+        chain.lag_rows(TRUTH, TRUTH_BEFORE, FILT, FIGURES)
+        # sensor by sensor, each over all runs (a run's noise draws keep their order: its
+        # sensors in turn; each fault draws from a stream of its own)
         for s in range(N_MEASURED):
             if not due[s]:
                 continue
-            chain.sense_rows(s, TRUTH, FILT, FIGURES, RNG, SAMPLE)
+            chain.sense_rows(s, FILT, FIGURES, RNG, SAMPLE)
             if s == M_OMEGA and speed_from_angle:
                 for b in range(n_runs):
                     SAMPLE[b] = (MEAS[M_THETA, b] - PREV[b]) / (speed_div * dt) if k else 0.0
@@ -251,8 +261,8 @@ def run_batch(x0, p, gains, sensors, divisors, speed_from_angle, faults, n_fault
             if SENSOR_FAULTED[s]:   # the faults of the runs that have one on this sensor
                 for b in range(n_runs):
                     if FAULTED[b, s]:
-                        MEAS[s, b], RNG[b] = chain.faults_scalar(s, MEAS[s, b], k, dt, faults, b,
-                                                                 n_faults[b], MEMORY, RNG[b])
+                        MEAS[s, b] = chain.faults_scalar(s, MEAS[s, b], k, dt, faults, b,
+                                                         n_faults[b], MEMORY, FAULT_RNG)
         # 2. command shaping and the ACC
         row = min(k // n_command, n_cmd - 1)
         beta_cmd = scenario[row, 0]

@@ -4,8 +4,16 @@ numba ``@njit(cache=True)`` functions on float64 arrays, called from the closed-
 (and, for the tests, from Python). The Python that builds their arrays lives in
 :mod:`tvcfdi.sim.sensors` and :mod:`tvcfdi.sim.faults`.
 
-Random numbers come from one SplitMix64 stream per run, seeded from ``(seed, run)`` alone, so
-a run's noise is the same whatever the batch it is simulated in.
+Random numbers come from SplitMix64 streams seeded from ``(seed, run)`` alone, so a run's
+noise is the same whatever the batch it is simulated in: one stream per run for the sensors'
+noise, and one per run and fault (:func:`fault_stream`) for the draws of the ``noise`` and
+``dropout`` faults, so that a fault changes its own signal and nothing else.
+
+A sensor is an analogue first-order lag (its bandwidth) in front of an ADC that samples it at
+the sensor's rate, adds the noise and the offset, and quantises. The lag runs at every
+current-loop tick on the true signal (:func:`lag_rows`), whatever the sensor's sample rate:
+a lag updated only at a slow sensor's samples would see the true signal once per sample and
+lose most of its delay (the LVDT's 318 us at 500 Hz sampled at 1 kHz came out as 45 us).
 """
 
 from __future__ import annotations
@@ -18,7 +26,8 @@ from numba import njit
 from tvcfdi.plant.kernels import cos_turns, log_positive
 
 # column layout of a sensor row: see tvcfdi.sim.sensors.pack_sensors
-S_RESOLUTION, S_NOISE, S_ALPHA, S_OFFSET = 0, 1, 2, 3
+S_RESOLUTION, S_NOISE, S_ALPHA, S_OFFSET, S_LAG = 0, 1, 2, 3, 4
+SENSOR_COLUMNS = 5
 # column layout of a fault row: see tvcfdi.sim.faults.pack_faults
 F_SENSOR, F_KIND, F_SIZE, F_ONSET = 0, 1, 2, 3
 BIAS, DRIFT, GAIN, STUCK, NOISE, DROPOUT = 0, 1, 2, 3, 4, 5
@@ -39,6 +48,15 @@ def _mix(z: np.uint64) -> np.uint64:
 def rng_seed(seed: int, run: int, state: np.ndarray) -> None:
     """Seed ``state`` (uint64, size 1) from the campaign seed and the run index."""
     state[0] = _mix(_mix(np.uint64(seed) + _GOLDEN) ^ (np.uint64(run) * _MIX2 + _GOLDEN))
+
+
+@njit(cache=True)
+def fault_stream(seed: int, run: int, fault: int) -> np.uint64:
+    """The state of the random stream of fault ``fault`` of run ``run``: apart from the run's
+    sensor-noise stream (:func:`rng_seed`) and from its other faults' streams."""
+    state = np.zeros(1, dtype=np.uint64)
+    rng_seed(seed, run, state)
+    return _mix(state[0] ^ (np.uint64(fault + 1) * _MIX1 + _GOLDEN))
 
 
 @njit(cache=True, inline="always")
@@ -79,34 +97,57 @@ def rng_normal(state: np.ndarray) -> float:
 
 
 @njit(cache=True, inline="always")
-def sense_scalar(true_value: float, resolution: float, noise: float, alpha: float,
-                 offset: float, filtered: float, state: np.uint64
-                 ) -> tuple[float, float, np.uint64]:
-    """:func:`sense` on scalars: ``(value, new filter state, new random state)``."""
-    filtered = alpha * filtered + (1.0 - alpha) * true_value
+def lag_scalar(filtered: float, previous: float, true_value: float, alpha: float,
+               lag: float) -> float:
+    """One current-loop tick of a sensor's first-order lag: the new filter state.
+
+    ``y_k = alpha y_(k-1) + (lag - alpha) u_(k-1) + (1 - lag) u_k``, the exact solution of
+    ``tau y' = u - y`` over a tick ``h`` for an input linear between the ticks (first-order
+    hold), with ``alpha = exp(-h / tau)`` and ``lag = tau (1 - alpha) / h``
+    (:func:`tvcfdi.sim.sensors.pack_sensors`). A ramp comes out exactly ``tau`` late; the DC
+    gain is 1; ``alpha = lag = 0`` passes ``u_k`` through unchanged.
+    """
+    return alpha * filtered + (lag - alpha) * previous + (1.0 - lag) * true_value
+
+
+@njit(cache=True, inline="always")
+def sample_scalar(filtered: float, resolution: float, noise: float, offset: float,
+                  state: np.uint64) -> tuple[float, np.uint64]:
+    """The ADC's sample of a lag's output: offset, noise, then quantisation (round to the
+    nearest step): ``(value, new random state)``; the noise draws only where ``noise > 0``."""
     value = filtered + offset
     if noise > 0.0:
         state, z = next_normal(state)
         value += noise * z
     if resolution > 0.0:
         value = resolution * math.floor(value / resolution + 0.5)
-    return value, filtered, state
+    return value, state
 
 
 @njit(cache=True, error_model="numpy")
-def sense_rows(s: int, truth: np.ndarray, filtered: np.ndarray, figures: np.ndarray,
-               states: np.ndarray, out: np.ndarray) -> None:
-    """:func:`sense_scalar` of sensor ``s`` for every run ``b`` of a batch: ``truth`` and
-    ``filtered`` ``(6, n)`` (``filtered[s]`` advances), ``figures (4, 6, n)`` (the sensor
-    rows' columns first), the runs' random states ``states (n,)`` (uint64, advanced where the
-    sensor is noisy) and the samples into ``out (n,)``. The same bits as :func:`sense_scalar`
-    run by run; written without branches (both sides computed, one selected) and with every
-    array contiguous over the runs, so that the loop vectorises."""
+def lag_rows(truth: np.ndarray, previous: np.ndarray, filtered: np.ndarray,
+             figures: np.ndarray) -> None:
+    """:func:`lag_scalar` of every sensor and run for one tick: ``truth``, ``previous`` (the
+    last tick's truth, replaced by ``truth``) and ``filtered`` ``(6, n)``, ``figures (5, 6,
+    n)``. One contiguous loop over the runs per sensor, so that it vectorises."""
+    for s in range(truth.shape[0]):
+        for b in range(truth.shape[1]):
+            filtered[s, b] = lag_scalar(filtered[s, b], previous[s, b], truth[s, b],
+                                        figures[S_ALPHA, s, b], figures[S_LAG, s, b])
+            previous[s, b] = truth[s, b]
+
+
+@njit(cache=True, error_model="numpy")
+def sense_rows(s: int, filtered: np.ndarray, figures: np.ndarray, states: np.ndarray,
+               out: np.ndarray) -> None:
+    """:func:`sample_scalar` of sensor ``s`` for every run ``b`` of a batch: ``filtered (6,
+    n)`` (the lags' outputs, :func:`lag_rows`), ``figures (5, 6, n)`` (the sensor rows'
+    columns first), the runs' random states ``states (n,)`` (uint64, advanced where the
+    sensor is noisy) and the samples into ``out (n,)``. The same bits as
+    :func:`sample_scalar` run by run; written without branches (both sides computed, one
+    selected) and with every array contiguous over the runs, so that the loop vectorises."""
     for b in range(out.size):
-        alpha = figures[S_ALPHA, s, b]
-        f = alpha * filtered[s, b] + (1.0 - alpha) * truth[s, b]
-        filtered[s, b] = f
-        value = f + figures[S_OFFSET, s, b]
+        value = filtered[s, b] + figures[S_OFFSET, s, b]
         noise = figures[S_NOISE, s, b]
         state = states[b]
         drawn, z = next_normal(state)
@@ -119,25 +160,25 @@ def sense_rows(s: int, truth: np.ndarray, filtered: np.ndarray, figures: np.ndar
 
 
 @njit(cache=True)
-def sense(true_value: float, row: np.ndarray, filtered: np.ndarray, k: int,
-          rng: np.ndarray) -> float:
-    """One sample of a sensor: first-order bandwidth, noise, offset, then quantisation.
+def sense(true_value: float, row: np.ndarray, lag: np.ndarray, rng: np.ndarray) -> float:
+    """One tick of a sensor sampled every tick: its lag (:func:`lag_scalar`), then the sample
+    (:func:`sample_scalar`).
 
-    ``filtered[k]`` holds the sensor's low-pass state (``alpha = exp(-2 pi f_b T_s)`` for
-    its bandwidth ``f_b`` and sample time ``T_s``; ``alpha = 0`` passes the signal through).
+    ``lag`` holds the lag's state and the previous tick's true value (``(2,)``; start both at
+    the true value for a sensor at rest), ``rng`` the sensor stream's state (``(1,)``).
     """
-    value, filtered[k], rng[0] = sense_scalar(true_value, row[S_RESOLUTION], row[S_NOISE],
-                                              row[S_ALPHA], row[S_OFFSET], filtered[k],
-                                              rng[0])
+    lag[0] = lag_scalar(lag[0], lag[1], true_value, row[S_ALPHA], row[S_LAG])
+    lag[1] = true_value
+    value, rng[0] = sample_scalar(lag[0], row[S_RESOLUTION], row[S_NOISE], row[S_OFFSET],
+                                  rng[0])
     return value
 
 
 @njit(cache=True, inline="always")
 def faults_scalar(sensor: int, value: float, tick: int, dt: float, faults: np.ndarray,
-                  run: int, n_faults: int, memory: np.ndarray, state: np.uint64
-                  ) -> tuple[float, np.uint64]:
-    """:func:`apply_faults` for run ``run`` of ``faults (b, n_max, 4)`` and ``memory (b,
-    n_max)``, the random state a scalar: ``(value, new random state)``."""
+                  run: int, n_faults: int, memory: np.ndarray, streams: np.ndarray) -> float:
+    """:func:`apply_faults` for run ``run`` of ``faults (b, n_max, 4)``, ``memory (b, n_max)``
+    and the faults' random states ``streams (b, n_max)`` (uint64, :func:`fault_stream`)."""
     for j in range(n_faults):
         if int(faults[run, j, F_SENSOR]) != sensor:
             continue
@@ -157,23 +198,24 @@ def faults_scalar(sensor: int, value: float, tick: int, dt: float, faults: np.nd
                 memory[run, j] = value
             value = memory[run, j]
         elif kind == NOISE:
-            state, z = next_normal(state)
+            streams[run, j], z = next_normal(streams[run, j])
             value = value + size * z
         elif kind == DROPOUT:
-            state, u = next_uniform(state)
+            streams[run, j], u = next_uniform(streams[run, j])
             if u < size:
                 value = 0.0
-    return value, state
+    return value
 
 
 @njit(cache=True)
 def apply_faults(sensor: int, value: float, tick: int, dt: float, faults: np.ndarray,
-                 n_faults: int, memory: np.ndarray, rng: np.ndarray) -> float:
+                 n_faults: int, memory: np.ndarray, streams: np.ndarray) -> float:
     """The measured ``value`` of ``sensor`` at ``tick`` after the faults that act on it.
 
-    ``memory[j]`` keeps fault ``j``'s stuck value (NaN until its onset).
+    ``memory[j]`` keeps fault ``j``'s stuck value (NaN until its onset), ``streams[j]`` its
+    random state (uint64, :func:`fault_stream`).
     """
     table = faults.reshape((1, faults.shape[0], faults.shape[1]))
-    value, rng[0] = faults_scalar(sensor, value, tick, dt, table, 0, n_faults,
-                                  memory.reshape((1, memory.size)), rng[0])
-    return value
+    return faults_scalar(sensor, value, tick, dt, table, 0, n_faults,
+                         memory.reshape((1, memory.size)),
+                         streams.reshape((1, streams.size)))
