@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from tvcfdi.errors import InputError, Problem, argument_error
+from tvcfdi.errors import InputError, argument_error
 from tvcfdi.tvc.params import ParameterSet
 
 #: The rate of the GNC deflection commands [Hz] (docs/parameters.md section 8: 50 to 100 Hz).
@@ -95,9 +95,10 @@ def tune_cascade(params: ParameterSet, *, command_rate: float = COMMAND_RATE) ->
 
     Raises
     ------
-    ValueError
-        If the loop rates (or the command rate) are not integer divisors of the current-loop
-        rate (the multi-rate scheduler runs the slower loops every n-th current-loop tick).
+    tvcfdi.errors.InputError
+        If the loop rates do not nest (``current_rate >= speed_rate >= position_rate``, each
+        a whole multiple of the next: :func:`tvcfdi.tvc.plausibility.rate_problems`), or the
+        command rate does not divide the current-loop rate.
 
     Examples
     --------
@@ -106,13 +107,12 @@ def tune_cascade(params: ParameterSet, *, command_rate: float = COMMAND_RATE) ->
     >>> round(g.current_kp, 3)  # L_m * 2 pi * 1 kHz
     6.283
     """
+    from tvcfdi.tvc.plausibility import rate_problems
+
     c, m = params.controller, params.motor
-    for slow in ("speed_rate", "position_rate"):
-        ratio = c.current_rate / getattr(c, slow)
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise InputError(params.name, [Problem(
-                f"controller.{slow}", getattr(c, slow), f"current_rate / {slow} = {ratio:g} "
-                "must be a whole number for the multi-rate scheduler")], what="parameter set")
+    problems = rate_problems(params)
+    if problems:
+        raise InputError(params.name, problems, what="parameter set")
     ratio = c.current_rate / command_rate if command_rate > 0 else math.nan
     if not math.isfinite(ratio) or abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
         raise argument_error("tune_cascade", "command_rate", command_rate,

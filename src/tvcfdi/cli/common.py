@@ -261,8 +261,19 @@ def print_budgets(out: Console, p) -> None:
 
 
 def check_target(option: str, target: Path, force: bool) -> None:
-    """An output path must not be a folder, must have an existing parent, and is overwritten
-    only with --force (a parameter file is never silently replaced by a filter file)."""
+    """An output path must not be a folder, must have an existing parent folder that this
+    process can create files in, and is overwritten only with --force (a parameter file is
+    never silently replaced by a filter file).
+
+    Checked before a command computes anything, so that bad output paths cost no work and no
+    output is written when another is refused. Writability is probed the way the output will
+    be written (:func:`tvcfdi.runtime.files.atomic_path`): a temporary file created beside the
+    target and removed again, which also catches folders ``os.access`` calls writable but the
+    filesystem refuses (``/proc``, a read-only mount, running as root).
+    """
+    import os
+    import tempfile
+
     if target.is_dir():
         raise option_error(option, str(target), "is a folder; give a file name")
     if target.parent.exists() and not target.parent.is_dir():
@@ -272,6 +283,39 @@ def check_target(option: str, target: Path, force: bool) -> None:
                            "(create it first)")
     if target.exists() and not force:
         raise option_error(option, str(target), "the file exists; give --force to overwrite it")
+    try:
+        fd, probe = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.",
+                                     suffix=".probe")
+    except OSError as error:
+        reason = error.strerror or type(error).__name__
+        raise option_error(option, str(target), f"cannot create a file in its folder "
+                           f"'{target.parent}' ({reason.lower()}); give a writable "
+                           "folder") from None
+    os.close(fd)
+    try:
+        os.unlink(probe)
+    except OSError:
+        pass
+
+
+def check_distinct(outputs: dict[str, Path | None]) -> None:
+    """Two outputs of one command must not be one file (the later would replace the
+    earlier): compared after resolving links, ``..`` and the working folder.
+
+    ``outputs`` maps each option to its path (None: not given).
+    """
+    seen: dict[Path, str] = {}
+    for option, path in outputs.items():
+        if path is None:
+            continue
+        try:
+            key = path.resolve()
+        except (OSError, RuntimeError):  # a link loop: compare as written
+            key = path.absolute()
+        if key in seen:
+            raise option_error(option, str(path), f"is the same file as {seen[key]}; give "
+                               "each output its own path (one would overwrite the other)")
+        seen[key] = option
 
 
 @contextlib.contextmanager

@@ -11,8 +11,16 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from tvcfdi.cli.common import ParamsOption, app, check_target, console, fmt, user_errors
-from tvcfdi.errors import option_error
+from tvcfdi.cli.common import (
+    ParamsOption,
+    app,
+    check_distinct,
+    check_target,
+    console,
+    fmt,
+    user_errors,
+)
+from tvcfdi.errors import InputError, Problem, option_error
 
 SCENARIO_HELP = "Built-in scenario (step, sweep, paper-reference) or a CSV/netCDF file."
 OUT_SUFFIXES = (".nc",)
@@ -40,7 +48,9 @@ def simulate_cmd(
                         "repeatable.")] = None,
     duration: Annotated[float | None, typer.Option(
         help="Seconds to simulate.", show_default="the scenario's")] = None,
-    seed: Annotated[int, typer.Option(help="Seed of the sensor noise.")] = 0,
+    seed: Annotated[int, typer.Option(
+        help="Seed of the sensor noise, 0 to 2**63 - 1 (stored in --out as its decimal text: "
+             "netCDF-3 attributes hold 32-bit integers only).")] = 0,
     decimation: Annotated[int, typer.Option(
         help="Record every N-th current-loop tick.")] = 20,
     out_file: Annotated[Path | None, typer.Option(
@@ -55,17 +65,32 @@ def simulate_cmd(
     force: Annotated[bool, typer.Option("--force", help="Overwrite existing outputs.")] = False,
 ) -> None:
     """Simulate one EMA-TVC axis on the high-fidelity nonlinear plant under the embedded ACC,
-    with sensor models, faults and, given --filters, the online FDI bank."""
-    from tvcfdi.sim.faults import parse_fault
+    with sensor models, faults and, given --filters, the online FDI bank.
+
+    Every option, file and output path is checked before anything is designed or simulated:
+    the run must fit in the scenario's data (a scenario is not extended) and its records in
+    memory, each fault's onset must fall on a tick the run samples, and no two outputs may be
+    one file."""
+    from tvcfdi.sim.faults import duplicate_faults, parse_fault
+    from tvcfdi.sim.highfidelity import (
+        command_rate_rule,
+        record_rule,
+        scenario_length_rule,
+        seed_rule,
+    )
 
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         raise option_error("--duration", duration, "must be a positive number of seconds")
     if decimation < 1:
         raise option_error("--decimation", decimation, "must be an integer >= 1")
+    rule = seed_rule(seed)
+    if rule:
+        raise option_error("--seed", seed, rule)
     if thresholds not in ("data", "range"):
         raise option_error("--thresholds", thresholds, "must be 'data' or 'range'")
     if filters is not None and not fdi:
         raise option_error("--filters", str(filters), "cannot be combined with --no-fdi")
+    outputs = {"--out": out_file, "--record": record, "--plot": plot}
     for option, path, suffixes in (("--out", out_file, OUT_SUFFIXES),
                                    ("--record", record, RECORD_SUFFIXES),
                                    ("--plot", plot, (".png", ".pdf", ".svg"))):
@@ -74,6 +99,7 @@ def simulate_cmd(
                 raise option_error(option, str(path), f"the name must end in "
                                    f"{' or '.join(suffixes)}")
             check_target(option, path, force)
+    check_distinct(outputs)
     from tvcfdi.sim.scenarios import BUILT_IN, built_in, scenario_from_file
 
     if scenario in BUILT_IN:
@@ -83,18 +109,48 @@ def simulate_cmd(
     else:
         raise option_error("--scenario", scenario, f"is neither a built-in scenario "
                            f"({', '.join(BUILT_IN)}) nor a .csv/.nc file")
-    length = run_scenario.duration if duration is None else duration
-    faults = [parse_fault(text, duration=length) for text in (fault or [])]
-
     from tvcfdi.tvc.params import load_params
 
     p = load_params(params)
+    rate = p.controller.current_rate
+    rule = command_rate_rule(rate, run_scenario.rate)
+    if rule:
+        raise InputError(_params_source(params), [Problem("controller.current_rate", rate,
+                                                          rule)], what="parameter file")
+    dt = 1.0 / rate
+    length = run_scenario.duration if duration is None else duration
+    n_ticks = int(round(length / dt))
+    if n_ticks < 1:
+        raise option_error("--duration", duration, f"is shorter than one current-loop tick "
+                           f"({dt:g} s at controller.current_rate = {rate:g} Hz)")
+    rule = scenario_length_rule(run_scenario, n_ticks, dt)
+    if rule:
+        raise option_error("--duration", duration, rule)
+    faults = [parse_fault(text, duration=length, dt=dt) for text in (fault or [])]
+    twice = duplicate_faults(faults)
+    if twice:
+        text = next(t for t, f in zip(fault or [], faults, strict=True) if f == twice[0])
+        raise option_error("--fault", text, "is given twice; the same fault twice would be "
+                           "applied twice (give the summed size once)")
     bank = None
     if filters is not None:
+        from tvcfdi.sim.highfidelity import bank_problems
         from tvcfdi.tvc.filterfile import load_bank
 
         bank = load_bank(filters, params=p)
-    elif fdi:
+        problems = bank_problems(bank, dt)
+        if problems:
+            raise InputError(str(filters), problems, what="filter file")
+    n_residuals = len(bank.residual_names) if bank is not None else (3 if fdi else 0)
+    rule = record_rule(1, n_ticks, decimation, n_residuals,
+                       "shorten --duration or raise --decimation")
+    if rule:
+        raise option_error("--duration", length, f"with --decimation {decimation}, {rule}")
+    if record is not None:
+        rule = record_rule(1, n_ticks, 1, 0, "shorten --duration (the record keeps every tick)")
+        if rule:
+            raise option_error("--record", str(record), f"for --duration {length:g}, {rule}")
+    if bank is None and fdi:
         from tvcfdi.sim.calibration import default_bank
 
         what = ("calibrating its thresholds on a fault-free paper-reference run"
@@ -176,10 +232,24 @@ def _summary(out, ds, bank) -> None:
     out.print(f"{verdict} (first alarm at t = {t[k]:.4g} s)")
 
 
+def _params_source(params: str | None) -> str:
+    """How :func:`tvcfdi.tvc.params.load_params` names the parameter file in its messages."""
+    from tvcfdi.tvc.params import DEFAULT_PARAMS, shipped_sets
+
+    name = DEFAULT_PARAMS if params is None else params
+    if not Path(name).suffix and name in shipped_sets():
+        return f"{name} (shipped)"
+    return str(Path(name))
+
+
 def _write_netcdf(ds, path: Path) -> None:
+    """The run as netCDF-3 (scipy), atomically. netCDF-3 has no boolean type (alarms are
+    written as int8) and its integer attributes are 32-bit: the seed, up to 2**63 - 1, is
+    written as its decimal text (``int(ds.attrs["seed"])`` reads it back)."""
     from tvcfdi.runtime.files import atomic_path
 
     out = ds.copy()
+    out.attrs["seed"] = str(ds.attrs["seed"])
     for name in list(out.data_vars):
         if out[name].dtype == bool:  # netCDF-3 has no boolean type
             out[name] = out[name].astype("int8")

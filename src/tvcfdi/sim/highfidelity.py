@@ -13,12 +13,21 @@ scenarios`) and, given a bank, the online FDI: the bank's discrete filters and d
 on the measured outputs and the commanded ``v_q``.
 
 Runs are deterministic for a given ``seed``: run ``i`` draws its noise from the stream of
-``(seed, i)`` alone, whatever the batch it is in.
+``(seed, i)`` alone, whatever the batch it is in. A seed is an integer from 0 to
+``2**63 - 1`` (:data:`SEED_LIMIT`: the kernel seeds its streams from a signed 64-bit integer).
+
+Every argument is checked before anything is tuned, compiled or simulated (the rules are
+also exported, for the command line to check its options with them): the run must fit in its
+scenario's data (a scenario is not extended), its records in memory (:func:`record_bytes`
+against :func:`record_limit`), every fault's onset on a tick the run samples, the current-loop
+rate a whole multiple of the scenario's command rate, and a bank at the current-loop rate
+divided by an integer.
 """
 
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -31,12 +40,26 @@ from tvcfdi.errors import InputError, Problem, argument_error
 from tvcfdi.plant import layout
 from tvcfdi.plant.parameters import PlantSwitches, pack_plant
 from tvcfdi.sim import closed_loop
-from tvcfdi.sim.faults import SENSOR_UNITS, SIM_SENSORS, FaultSpec, pack_faults
+from tvcfdi.sim.faults import SENSOR_UNITS, SIM_SENSORS, FaultSpec, duplicate_faults, pack_faults
 from tvcfdi.sim.scenarios import Scenario
 from tvcfdi.sim.sensors import SensorOptions, pack_sensors, sensor_divisors
 from tvcfdi.tvc.params import ParameterSet
 
-__all__ = ["SimulationOptions", "bank_arrays", "simulate"]
+__all__ = ["RECORD_MEMORY_FRACTION", "SEED_LIMIT", "SimulationOptions", "bank_arrays",
+           "bank_problems", "command_rate_rule", "load_at_rule", "record_bytes", "record_limit",
+           "record_rule", "scenario_length_rule", "seed_rule", "simulate"]
+
+#: Seeds are integers ``0 <= seed < SEED_LIMIT``: the closed loop seeds each run's random
+#: streams from ``(seed, run)`` as signed 64-bit integers (``tvcfdi.sim.kernels.rng_seed``).
+SEED_LIMIT = 2**63
+
+#: The records of one call (every run, every recorded tick, every variable) may take at most
+#: this fraction of the machine's physical memory (:func:`record_limit`); the rest is left to
+#: the Dataset built on them, the writing of files and everything else running.
+RECORD_MEMORY_FRACTION = 0.5
+
+#: The bound of :func:`record_limit` where the physical memory cannot be read [bytes].
+RECORD_LIMIT_FALLBACK = 8 * 2**30
 
 TRUE_UNITS = {"beta": "rad", "beta_dot": "rad/s", "theta_m": "rad", "omega_m": "rad/s",
               "i_d": "A", "i_q": "A", "y_a": "m", "F_e": "N"}
@@ -82,38 +105,139 @@ class SimulationOptions:
     load_at: str = "nozzle"
 
 
-def bank_arrays(bank: Any, base_dt: float) -> dict[str, Any]:
+def seed_rule(seed: object) -> str | None:
+    """Why ``seed`` is not a valid seed (None when it is): an integer in ``[0, 2**63)``.
+
+    Examples
+    --------
+    >>> seed_rule(5_000_000_000) is None, seed_rule(-1)[:30]
+    (True, 'must be an integer from 0 to 2')
+    """
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        return "must be an integer"
+    if not 0 <= int(seed) < SEED_LIMIT:
+        return (f"must be an integer from 0 to 2**63 - 1 = {SEED_LIMIT - 1} (the random "
+                f"streams are seeded from a signed 64-bit integer)")
+    return None
+
+
+def command_rate_rule(current_rate: float, command_rate: float) -> str | None:
+    """Why a current-loop rate cannot run a scenario's commands (None when it can): the
+    commands are held for a whole number of current-loop ticks."""
+    ratio = current_rate / command_rate
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        return (f"must be a whole multiple of the GNC command rate {command_rate:g} Hz (each "
+                f"command is held for a whole number of current-loop ticks): "
+                f"{current_rate:g} / {command_rate:g} = {ratio:.6g}")
+    return None
+
+
+def scenario_length_rule(scenario: Scenario, n_ticks: int, dt: float) -> str | None:
+    """Why ``n_ticks`` ticks of ``dt`` are too long for ``scenario`` (None when they fit): a
+    scenario is data that ends, and the run must not go past it."""
+    n_command = int(round(1.0 / (dt * scenario.rate)))
+    if n_ticks > scenario.n_samples * n_command:
+        return (f"is longer than the scenario {scenario.name!r}, whose data end at "
+                f"{scenario.duration:g} s: a scenario is not extended (its last command and "
+                f"load would be held for the rest of the run); give at most "
+                f"{scenario.duration:g} s, or a longer scenario")
+    return None
+
+
+def record_bytes(n_runs: int, n_ticks: int, decimation: int, n_residuals: int) -> int:
+    """The bytes of the records :func:`simulate` allocates: every run, every ``decimation``-th
+    tick, the true signals, measurements and commands (float64), the residuals (float64), the
+    alarms (bool) and the isolation verdict (int64).
+
+    Examples
+    --------
+    >>> record_bytes(1, 20_000, 20, 3)  # 1 s at 20 kHz, every 20th tick, 3 residuals
+    187000
+    """
+    n_rec = (n_ticks - 1) // decimation + 1
+    per_record = 8 * (closed_loop.N_TRUE + closed_loop.N_MEASURED + closed_loop.N_COMMANDS
+                      + n_residuals + 1) + n_residuals
+    return n_runs * n_rec * per_record
+
+
+def record_limit() -> int:
+    """The most bytes the records of one :func:`simulate` call may take:
+    :data:`RECORD_MEMORY_FRACTION` of the machine's physical memory (or
+    :data:`RECORD_LIMIT_FALLBACK` where that cannot be read)."""
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):
+        return RECORD_LIMIT_FALLBACK
+    return int(total * RECORD_MEMORY_FRACTION) if total > 0 else RECORD_LIMIT_FALLBACK
+
+
+def record_rule(n_runs: int, n_ticks: int, decimation: int, n_residuals: int,
+                remedy: str) -> str | None:
+    """Why the records of a call do not fit in memory (None when they do); ``remedy`` says
+    what to change (the options or arguments of the caller)."""
+    need, limit = record_bytes(n_runs, n_ticks, decimation, n_residuals), record_limit()
+    if need <= limit:
+        return None
+    n_rec = (n_ticks - 1) // decimation + 1
+    return (f"the records would take {need / 2**30:.4g} GiB ({n_runs} run(s) x {n_rec} "
+            f"records, every {decimation}-th of {n_ticks} current-loop ticks, x "
+            f"{need // (n_runs * n_rec)} bytes), more than the bound of {limit / 2**30:.4g} GiB "
+            f"({RECORD_MEMORY_FRACTION:g} of this machine's memory): {remedy}")
+
+
+def load_at_rule(scenario: Scenario, load_at: str) -> str | None:
+    """Why a scenario's load cannot act at ``load_at`` (None when it can): the vehicle motion
+    loads the nozzle about the gimbal (the nozzle equation); only a direct ``load`` column can
+    be meant at the motor (Eq. 16's d)."""
+    if load_at not in ("nozzle", "motor"):
+        return "must be 'nozzle' or 'motor'"
+    moving = any(bool(np.any(getattr(scenario, c) != 0.0))
+                 for c in ("a_x", "a_z", "theta_ddot"))
+    if load_at == "motor" and scenario.load is None and moving:
+        return (f"the scenario {scenario.name!r} loads the nozzle through the vehicle motion "
+                "(a_x, a_z, theta_ddot), a torque about the gimbal that cannot act on the "
+                "motor shaft: use load_at='nozzle', or a scenario with a direct 'load' column")
+    return None
+
+
+def bank_problems(bank: Any, base_dt: float) -> list[Problem]:
+    """Why the simulator cannot run ``bank`` online at the current-loop sample time
+    ``base_dt`` (empty when it can): an input it does not measure, no decision block, or a
+    sample time that is not ``base_dt`` times an integer."""
+    problems = []
+    for name in bank.inputs:
+        if name != "v_q" and name not in SIM_SENSORS:
+            problems.append(Problem("inputs", name, f"is not a simulated signal "
+                                    f"({', '.join(SIM_SENSORS)}, v_q)"))
+    ratio = bank.sample_time / base_dt
+    fdi_div = int(round(ratio))
+    if fdi_div < 1 or abs(ratio - fdi_div) > 1e-9 * max(1.0, ratio):
+        problems.append(Problem("sample_time", bank.sample_time, (
+            f"the bank runs at {1 / bank.sample_time:.6g} Hz, and must run at the parameter "
+            f"set's current-loop rate {1 / base_dt:.6g} Hz (controller.current_rate) divided "
+            "by a whole number: design the bank for this parameter set's rates")))
+    if bank.decision is None:
+        problems.append(Problem("decision", None, "the online FDI needs a decision block "
+                                "(thresholds); `tvcfdi synthesize` writes one"))
+    return problems
+
+
+def bank_arrays(bank: Any, base_dt: float, source: str | None = None) -> dict[str, Any]:
     """The arrays of a bank for the closed-loop kernel: ``M``, ``n_x``, ``P``, ``z_index``,
     ``cfg``, ``S``, ``fdi_div`` and the residual names.
 
     Raises
     ------
     tvcfdi.errors.InputError
-        If the bank reads an input the simulator does not measure, has no decision block, or
-        runs at a rate that is not the current-loop rate divided by an integer.
+        :func:`bank_problems`, naming ``source`` (the filter file), else the bank's name.
     """
     from tvcfdi.runtime import kernels as fdi
 
-    problems = []
-    z_index = []
-    for name in bank.inputs:
-        if name == "v_q":
-            z_index.append(-1)
-        elif name in SIM_SENSORS:
-            z_index.append(SIM_SENSORS.index(name))
-        else:
-            problems.append(Problem("inputs", name, f"is not a simulated signal "
-                                    f"({', '.join(SIM_SENSORS)}, v_q)"))
-    ratio = bank.sample_time / base_dt
-    fdi_div = int(round(ratio))
-    if fdi_div < 1 or abs(ratio - fdi_div) > 1e-9 * max(1.0, ratio):
-        problems.append(Problem("sample_time", bank.sample_time, f"must be the current-loop "
-                                f"sample time {base_dt:g} s times an integer"))
-    if bank.decision is None:
-        problems.append(Problem("decision", None, "the online FDI needs a decision block "
-                                "(thresholds); `tvcfdi synthesize` writes one"))
+    problems = bank_problems(bank, base_dt)
     if problems:
-        raise InputError(bank.name or "filter bank", problems, what="filter bank")
+        raise InputError(source or bank.name or "filter bank", problems, what="filter bank")
+    z_index = [-1 if name == "v_q" else SIM_SENSORS.index(name) for name in bank.inputs]
+    fdi_div = int(round(bank.sample_time / base_dt))
     gen = bank.generator()
     Ad, Bd, Cd, Dd = gen.matrices
     n_x = Ad.shape[0]
@@ -164,11 +288,14 @@ def simulate(params: ParameterSet | Sequence[ParameterSet], scenario: Scenario, 
     bank : FilterBank, optional
         The residual generators and decision logic run online (its ``decision`` block).
     seed : int
-        Campaign seed; run ``i`` uses the random stream of ``(seed, first_run + i)``.
+        Campaign seed, ``0 <= seed < 2**63`` (:data:`SEED_LIMIT`); run ``i`` uses the random
+        stream of ``(seed, first_run + i)``.
     runs : int, optional
         Number of runs (default: one per parameter set given).
     duration : float, optional
-        Seconds (default: the scenario's).
+        Seconds (default: the scenario's); at most the scenario's (a scenario is data that
+        ends and is not extended), and the records of the call must fit in memory
+        (:func:`record_rule`).
     options : SimulationOptions, optional
     first_run : int
         Index of the batch's first run in its campaign (for the random streams).
@@ -183,6 +310,13 @@ def simulate(params: ParameterSet | Sequence[ParameterSet], scenario: Scenario, 
         Dims ``(run, time)``; variables ``true_<signal>``, ``meas_<sensor>``, the commands,
         ``r_<residual>``, ``alarm_<residual>`` and ``isolated`` (the structure column of the
         isolated fault, -1 unisolable, -2 none), with units in ``attrs``.
+
+    Raises
+    ------
+    tvcfdi.errors.InputError
+        Before anything is tuned or simulated, for any argument that breaks a rule (the module
+        docstring lists them), including ``options.load_at = "motor"`` with a scenario whose
+        load comes from the vehicle motion (a torque about the gimbal, not on the shaft).
 
     Examples
     --------
@@ -211,25 +345,56 @@ def simulate(params: ParameterSet | Sequence[ParameterSet], scenario: Scenario, 
         if s.controller != base.controller:
             raise argument_error(check, f"params[{i}].controller", s.name,
                                  "every run of a batch shares the controller rates")
+    rule = seed_rule(seed)
+    if rule:
+        raise argument_error(check, "seed", seed, rule)
+    if isinstance(first_run, bool) or not isinstance(first_run, (int, np.integer)) or \
+            not (0 <= first_run and first_run + n_runs <= SEED_LIMIT):
+        raise argument_error(check, "first_run", first_run, f"must be an integer from 0 to "
+                             f"2**63 - runs ({n_runs}): the run indices seed the random "
+                             "streams as signed 64-bit integers")
     duration = scenario.duration if duration is None else float(duration)
     if not (math.isfinite(duration) and duration > 0):
         raise argument_error(check, "duration", duration, "must be a positive number of seconds")
+    rule = command_rate_rule(base.controller.current_rate, scenario.rate)
+    if rule:
+        raise InputError(base.name, [Problem("controller.current_rate",
+                                             base.controller.current_rate, rule)],
+                         what="parameter set")
+    n_command = int(round(base.controller.current_rate / scenario.rate))
     n_ticks = int(round(duration / dt))
     if n_ticks < 1:
         raise argument_error(check, "duration", duration, f"is shorter than one tick ({dt} s)")
+    rule = scenario_length_rule(scenario, n_ticks, dt)
+    if rule:
+        raise argument_error(check, "duration", duration, rule)
     if options.decimation < 1 or options.n_sub < 1:
         raise argument_error(check, "options", options, "decimation and n_sub must be >= 1")
+    rule = load_at_rule(scenario, options.load_at)
+    if rule:
+        raise argument_error(check, "options.load_at", options.load_at, rule)
     per_run_faults = _faults_per_run(faults, n_runs)
     for i, fs in enumerate(per_run_faults):
         for f in fs:
-            problems = f.problems(duration)
+            problems = f.problems(duration, dt)
             if problems:
                 raise argument_error(check, f"faults of run {i}", f.describe(),
                                      "; ".join(problems))
-    n_command = int(round(base.controller.current_rate / scenario.rate))
-    if abs(base.controller.current_rate / scenario.rate - n_command) > 1e-9:
-        raise argument_error(check, "scenario", scenario.name, "its command rate must divide "
-                             "the current-loop rate")
+        twice = duplicate_faults(fs)
+        if twice:
+            raise argument_error(check, f"faults of run {i}", twice[0].describe(),
+                                 "is given twice; the same fault twice would be applied twice "
+                                 "(give the summed size once)")
+    if bank is not None:
+        problems = bank_problems(bank, dt)
+        if problems:
+            raise InputError(bank.name or "filter bank", problems, what="filter bank")
+    n_residuals = len(bank.residual_names) if bank is not None else 0
+    rule = record_rule(n_runs, n_ticks, options.decimation, n_residuals,
+                       "shorten the duration, raise options.decimation or simulate fewer runs "
+                       "per call")
+    if rule:
+        raise argument_error(check, "duration", duration, rule)
 
     x0 = np.zeros((n_runs, layout.N_STATES))
     p = np.vstack([pack_plant(s, load_at=options.load_at, switches=options.switches)

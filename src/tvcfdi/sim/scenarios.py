@@ -47,6 +47,11 @@ G0 = 9.80665             # m/s^2
 class Scenario:
     """A run's command and vehicle motion, sampled at :data:`COMMAND_RATE` from t = 0.
 
+    A scenario is data that ends: each sample holds for one command period, and it covers
+    :attr:`duration` seconds. The built-ins are such data too (``step`` 1 s, ``sweep`` 10 s,
+    ``paper-reference`` 20 s), so :func:`tvcfdi.sim.highfidelity.simulate` refuses a run longer
+    than its scenario rather than hold the last command and load for the rest of it.
+
     Examples
     --------
     >>> s = built_in("step")
@@ -176,36 +181,73 @@ def built_in(name: str) -> Scenario:
     return BUILT_IN[name]()
 
 
+#: The columns a scenario file may have besides the time ``t``: the command, and either the
+#: direct load or the vehicle motion (:func:`scenario_from_file`).
+COMMAND_COLUMN = "beta_cmd"
+LOAD_COLUMN = "load"
+MOTION_COLUMNS = ("a_x", "a_z", "theta_ddot")
+
+
 def scenario_from_file(path: str | os.PathLike[str]) -> Scenario:
     """A user scenario from a record file (CSV or netCDF, see :mod:`tvcfdi.runtime.records`).
 
-    Columns: ``t`` at the command rate (100 Hz), ``beta_cmd`` [rad], and either ``load`` [N m]
-    or all of ``a_x``, ``a_z``, ``theta_ddot``.
+    Columns: ``t`` at the command rate (:data:`COMMAND_RATE`, every 10 ms from 0 s),
+    ``beta_cmd`` [rad], and either ``load`` [N m] or all of ``a_x``, ``a_z``, ``theta_ddot``;
+    no other column (a misspelt column would otherwise be dropped without a word).
+
+    The scenario lasts as long as its data, one command period per row
+    (:attr:`Scenario.duration`); :func:`tvcfdi.sim.highfidelity.simulate` refuses a longer run.
 
     Raises
     ------
     tvcfdi.errors.InputError
-        For a missing, non-numeric or non-finite column, or a time step other than 10 ms.
+        For a missing, unknown, non-numeric or non-finite column, both ``load`` and a motion
+        column, or a time step other than 10 ms.
     """
-    from tvcfdi.runtime.records import read_record
+    from tvcfdi.runtime.records import SPACING_RTOL, read_record
 
-    record = read_record(path, None, sample_time=1 / COMMAND_RATE, what="scenario file")
-    names = set(record.names)
-    motion = ("a_x", "a_z", "theta_ddot")
-    missing = [c for c in ("beta_cmd",) if c not in names]
-    if "load" not in names and not all(c in names for c in motion):
-        missing += [c for c in motion if c not in names]
-    problems = [Problem(f"column '{c}'", None, "is missing: a scenario needs beta_cmd and "
-                        "either load or a_x, a_z and theta_ddot") for c in missing]
+    source = str(path)
+    what = "scenario file"
+    # the rate is checked below, with a scenario's remedy (a record's would name a bank)
+    record = read_record(path, None, what=what)
+    names = list(record.names)
+    allowed = ("t", COMMAND_COLUMN, LOAD_COLUMN, *MOTION_COLUMNS)
+    rule = (f"a scenario has the columns t, {COMMAND_COLUMN} and either {LOAD_COLUMN} (a load "
+            f"torque given directly) or all of {', '.join(MOTION_COLUMNS)} (the vehicle "
+            "motion), no other")
+    problems = []
+    unknown = [c for c in names if c not in allowed]
+    if unknown:
+        problems.append(Problem("columns", unknown, f"unknown column{'s' * (len(unknown) > 1)} "
+                                f"{', '.join(repr(c) for c in unknown)}: {rule}"))
+    motion = [c for c in MOTION_COLUMNS if c in names]
+    if LOAD_COLUMN in names and motion:
+        problems.append(Problem("columns", [LOAD_COLUMN, *motion], f"both {LOAD_COLUMN!r} and "
+                                f"the motion column{'s' * (len(motion) > 1)} "
+                                f"{', '.join(repr(c) for c in motion)}: give one load, {rule}"))
+    missing = [c for c in (COMMAND_COLUMN,) if c not in names]
+    if LOAD_COLUMN not in names:
+        missing += [c for c in MOTION_COLUMNS if c not in names]
+    if missing:
+        problems.append(Problem("", None, f"missing "
+                                f"{', '.join(f'column {c!r}' for c in missing)}: {rule}"))
     if abs(record.t[0]) > 1e-9:
         problems.append(Problem("column 't'", float(record.t[0]), "must start at 0 s"))
+    if record.n_samples > 1:
+        step = float(record.t[1] - record.t[0])
+        expected = 1.0 / COMMAND_RATE
+        if abs(step - expected) > SPACING_RTOL * expected:
+            problems.append(Problem("column 't'", f"every {step:.6g} s", (
+                f"a scenario is sampled at the GNC command rate, {COMMAND_RATE:g} Hz (every "
+                f"{expected:g} s), and this one at {1 / step:.6g} Hz; it is not resampled: "
+                f"resample the scenario to {COMMAND_RATE:g} Hz")))
     if problems:
-        raise InputError(str(path), problems, what="scenario file")
-    if "load" in names:
-        load = record.column("load")
+        raise InputError(source, problems, what=what)
+    if LOAD_COLUMN in names:
+        load = record.column(LOAD_COLUMN)
         zero = np.zeros_like(load)
-        return Scenario(str(path), record.column("beta_cmd"), zero, zero.copy(), zero.copy(),
+        return Scenario(source, record.column(COMMAND_COLUMN), zero, zero.copy(), zero.copy(),
                         load=load, description=f"from {path}")
-    return Scenario(str(path), record.column("beta_cmd"), record.column("a_x"),
+    return Scenario(source, record.column(COMMAND_COLUMN), record.column("a_x"),
                     record.column("a_z"), record.column("theta_ddot"),
                     description=f"from {path}")

@@ -10,6 +10,12 @@ every command) refuses a set that breaks a rule. Each broken rule gives one
 :class:`~tvcfdi.errors.Problem` that names the field, its value, the bounded quantity, the bound
 and the reason.
 
+* **Sample-rate hierarchy**: ``current_rate >= speed_rate >= position_rate``, each a whole
+  multiple of the next (:func:`rate_problems`; issue 7, "a sample-rate hierarchy that is not an
+  integer multiple"). The ACC's multi-rate scheduler runs the speed loop every n-th current-loop
+  tick and the position loop every m-th speed-loop tick; a position loop faster than the speed
+  loop, or 1.33 speed samples per position sample, has no such schedule.
+
 The rules, in the order they are checked. docs/parameters.md §14 gives the measurements behind
 them.
 
@@ -391,6 +397,34 @@ def _largest_departure(params: ParameterSet) -> str:
     return best
 
 
+def rate_problems(params: ParameterSet) -> list[Problem]:
+    """The broken rules of the sample-rate hierarchy: ``current_rate >= speed_rate >=
+    position_rate``, each a whole multiple of the next.
+
+    Examples
+    --------
+    >>> from tvcfdi.tvc import load_params
+    >>> p = load_params()
+    >>> odd = p.model_copy(update={"controller": p.controller.model_copy(update={
+    ...     "current_rate": 6000.0, "speed_rate": 2000.0, "position_rate": 1500.0})})
+    >>> problem = rate_problems(odd)[0]
+    >>> problem.field, problem.value, problem.rule[:55]
+    ('controller.position_rate', 1500.0, 'controller.speed_rate / controller.position_rate = 2000')
+    """
+    c = params.controller
+    problems = []
+    for fast, slow in (("current_rate", "speed_rate"), ("speed_rate", "position_rate")):
+        f, s = getattr(c, fast), getattr(c, slow)
+        ratio = f / s
+        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+            problems.append(Problem(f"controller.{slow}", s, (
+                f"controller.{fast} / controller.{slow} = {f:g} / {s:g} = {ratio:.6g}; the "
+                "sample rates must nest, current_rate >= speed_rate >= position_rate, each a "
+                "whole multiple of the next (the multi-rate scheduler runs each loop every "
+                "n-th sample of the loop inside it)")))
+    return problems
+
+
 def plausibility_problems(params: ParameterSet) -> list[Problem]:
     """Every broken plausibility or conditioning rule of ``params`` (see the module docstring).
 
@@ -485,6 +519,7 @@ def plausibility_problems(params: ParameterSet) -> list[Problem]:
                 "(which the mode-separation budget presumes), and its two real poles move apart "
                 "like 4 zeta_s^2")))
 
+    problems.extend(rate_problems(params))
     if problems:  # the rules above name the cause more precisely than the spread would
         return problems
     spread = mode_spread(params)
