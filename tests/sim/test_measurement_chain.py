@@ -184,8 +184,11 @@ def test_bad_fault_specs_are_one_paragraph(text, rule):
 @given(st.sampled_from(list(FAULT_KINDS)), st.sampled_from(SIM_SENSORS),
        st.floats(0.01, 0.9), st.floats(0.0, 19.0))
 def test_parse_round_trips(kind, sensor, size, onset):
+    size = 0.0 if kind == "stuck" else size   # stuck-at holds the onset value: no size
     spec = parse_fault(f"{sensor}:{kind}:{size!r}@{onset!r}", duration=20.0)
     assert spec == FaultSpec(sensor, kind, size, onset)
+    if kind == "stuck":
+        assert parse_fault(f"{sensor}:stuck@{onset!r}", duration=20.0) == spec
 
 
 def test_scenarios():
