@@ -81,7 +81,12 @@ def test_gains_follow_bandwidth_targets(params):
 
 def test_rates_must_divide(params):
     c = params.controller.model_copy(update={"speed_rate": 3000.0})
-    with pytest.raises(ValueError, match="whole number"):
+    with pytest.raises(ValueError, match="whole multiple") as info:
+        tune_cascade(params.model_copy(update={"controller": c}))
+    assert "controller.speed_rate" in str(info.value) and "3000" in str(info.value)
+    # and the nesting: a position loop faster than the speed loop, each dividing 20 kHz
+    c = params.controller.model_copy(update={"speed_rate": 2000.0, "position_rate": 4000.0})
+    with pytest.raises(ValueError, match="current_rate >= speed_rate >= position_rate"):
         tune_cascade(params.model_copy(update={"controller": c}))
 
 
