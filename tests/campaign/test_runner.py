@@ -133,6 +133,24 @@ def test_a_changed_definition_is_refused_naming_what_differs(tmp_path, reference
         runner.run_campaign(changed, tmp_path / "other")
 
 
+def test_a_store_of_another_model_revision_is_not_resumed(tmp_path, reference, monkeypatch):
+    # runs of a changed simulator must not be mixed into a store of the old one's
+    import shutil
+
+    import tvcfdi.sim.highfidelity as hf
+
+    path, _ = reference
+    copy = tmp_path / "copy"
+    shutil.copytree(path, copy)
+    monkeypatch.setattr(hf, "MODEL_REVISION", "a-later-revision")
+    d = parse_definition(TINY)
+    with pytest.raises(InputError) as info:
+        runner.run_campaign(d, copy)
+    text = str(info.value)
+    assert "another definition or input files" in text
+    assert "inputs.simulator" in text and "a-later-revision" in text
+
+
 def test_stored_runs_are_the_simulator_runs_and_metrics_follow_from_them(reference):
     """Run 3 re-simulated alone from its draws equals the stored run, and the metrics are
     those of its residuals and alarms."""

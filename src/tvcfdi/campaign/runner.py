@@ -89,11 +89,13 @@ def _file_hash(path: str, field: str, definition: CampaignDefinition) -> str:
 
 def input_hashes(definition: CampaignDefinition) -> dict[str, str]:
     """Content hashes of what the definition names by reference: the parameter set, a filter
-    file, a scenario file, the fault-free store of the data thresholds. A store records them;
-    a changed file is a changed campaign."""
+    file, a scenario file, the fault-free store of the data thresholds; and the simulator's
+    model revision (:data:`tvcfdi.sim.highfidelity.MODEL_REVISION`). A store records them; a
+    changed file, or a simulator whose runs come out differently, is a changed campaign."""
+    from tvcfdi.sim.highfidelity import MODEL_REVISION
     from tvcfdi.sim.scenarios import BUILT_IN as SCENARIOS
 
-    out = {"params": _nominal(definition).content_hash()}
+    out = {"simulator": MODEL_REVISION, "params": _nominal(definition).content_hash()}
     if definition.bank.file is not None:
         out["bank.file"] = _file_hash(definition.bank.file, "bank.file", definition)
     if definition.scenario not in SCENARIOS:

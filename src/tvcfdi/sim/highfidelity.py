@@ -45,9 +45,17 @@ from tvcfdi.sim.scenarios import Scenario
 from tvcfdi.sim.sensors import SensorOptions, pack_sensors, sensor_divisors
 from tvcfdi.tvc.params import ParameterSet
 
-__all__ = ["RECORD_MEMORY_FRACTION", "SEED_LIMIT", "SimulationOptions", "bank_arrays",
-           "bank_problems", "command_rate_rule", "load_at_rule", "record_bytes", "record_limit",
-           "record_rule", "scenario_length_rule", "seed_rule", "simulate"]
+__all__ = ["MODEL_REVISION", "RECORD_MEMORY_FRACTION", "SEED_LIMIT", "SimulationOptions",
+           "bank_arrays", "bank_problems", "command_rate_rule", "load_at_rule", "record_bytes",
+           "record_limit", "record_rule", "scenario_length_rule", "seed_rule", "simulate"]
+
+#: The revision of the simulated model: changed whenever a closed-loop run's results change by
+#: more than round-off (the physics, the sensors, the random streams, the integration). A
+#: campaign store records it, so that a store of another revision is not resumed with this
+#: one's runs (tvcfdi.campaign.runner.input_hashes); a Dataset carries it in its attrs.
+#: 2026-12-17: the sensors' lags run every tick, each fault has its own random stream, the
+#: ACC limits its voltage vector to the inverter's circle.
+MODEL_REVISION = "2026-12-17"
 
 #: Seeds are integers ``0 <= seed < SEED_LIMIT``: the closed loop seeds each run's random
 #: streams from ``(seed, run)`` as signed 64-bit integers (``tvcfdi.sim.kernels.rng_seed``).
@@ -457,8 +465,8 @@ def simulate(params: ParameterSet | Sequence[ParameterSet], scenario: Scenario, 
     ds = xr.Dataset(data, coords={"run": np.arange(first_run, first_run + n_runs),
                                   "time": ("time", t, {"units": "s"})})
     ds.attrs.update({
-        "scenario": scenario.name, "seed": seed, "params": ",".join(sorted({s.name
-                                                                            for s in sets})),
+        "model_revision": MODEL_REVISION, "scenario": scenario.name, "seed": seed,
+        "params": ",".join(sorted({s.name for s in sets})),
         "params_hash": ",".join(sorted({s.content_hash() for s in sets})),
         "current_rate": base.controller.current_rate, "decimation": options.decimation,
         "faults": ";".join("|".join(f.describe() for f in fs) for fs in per_run_faults),
