@@ -64,6 +64,15 @@ def test_the_built_ins_load_and_round_trip_through_toml():
      "must be >= 0 s"),
     ({"bank": {"case": "case9"}}, "bank.case", "choose case1"),
     ({"thresholds": {"policy": "data"}}, "thresholds.store", "needs a fault-free"),
+    # the simulator's own rules, checked when the definition is read, not at the first chunk
+    ({"seed": 2**63}, "seed", "from 0 to 2**63 - 1"),
+    ({"faults": [{"sensor": "y_a", "kind": "stuck", "size": 5.0, "onset": 0.1}]},
+     "faults[0].size", "takes no size"),
+    ({"faults": [{"sensor": "y_a", "kind": "noise", "size": [-2e-3, -1e-3], "onset": 0.1}]},
+     "faults[0].size", "must be > 0"),
+    ({"faults": [{"sensor": "y_a", "kind": "dropout", "size": [0.5, 1.5], "onset": 0.1}]},
+     "faults[0].size", "in (0, 1]"),
+    ({"duration": 2.0}, "duration", "longer than the scenario 'step'"),
 ])
 def test_a_bad_definition_is_one_paragraph_naming_field_and_rule(change, field, rule):
     with pytest.raises(InputError) as info:

@@ -214,3 +214,13 @@ def test_scenario_files(tmp_path):
     with pytest.raises(InputError) as info:
         scenario_from_file(bad)
     assert "column 'a_z'" in str(info.value) and "column 'theta_ddot'" in str(info.value)
+
+
+@pytest.mark.parametrize("name", ["faults", "sensors", "seeds", "scenarios", "highfidelity",
+                                  "calibration"])
+def test_docstring_examples_run(name):
+    import doctest
+    import importlib
+
+    result = doctest.testmod(importlib.import_module(f"tvcfdi.sim.{name}"))
+    assert result.attempted > 0 and result.failed == 0

@@ -34,7 +34,8 @@ from pydantic import (
 )
 
 from tvcfdi.errors import FieldError, InputError, Problem, problems_from_validation
-from tvcfdi.sim.faults import FAULT_KINDS, SIM_SENSORS
+from tvcfdi.sim.faults import FAULT_KINDS, SIM_SENSORS, FaultSpec
+from tvcfdi.sim.seeds import seed_rule
 
 __all__ = ["BUILT_IN", "PERTURBABLE", "CampaignDefinition", "built_in_names",
            "built_in_text", "load_definition", "parse_definition"]
@@ -102,6 +103,13 @@ class Perturbation(_Strict):
         return self.parameters.get(name, self.default)
 
 
+def _built_in_length(name: str) -> float:
+    """The duration [s] of a built-in scenario (tvcfdi.sim.scenarios)."""
+    from tvcfdi.sim.scenarios import built_in
+
+    return built_in(name).duration
+
+
 def _range_of(value: list[float]) -> tuple[float, float]:
     return value[0], value[1]
 
@@ -143,11 +151,14 @@ class Fault(_Strict):
         if lo < 0:
             raise FieldError("onset", self.onset, "must be >= 0 s")
         lo, hi = _range_of(self.size)
-        if self.kind not in ("stuck", "dropout") and lo <= 0 <= hi:
+        if self.kind not in ("stuck", "dropout") and lo < 0 < hi:
             raise FieldError("size", self.size, "must not contain 0 (a zero fault changes "
                              "nothing; give a negative range for a negative fault)")
-        if self.kind == "dropout" and not (0 < lo and hi <= 1):
-            raise FieldError("size", self.size, "a dropout probability is in (0, 1]")
+        # both ends of the range obey the simulator's rules for one fault (FaultSpec)
+        for size in sorted({lo, hi}):
+            why = FaultSpec(self.sensor, self.kind, size, self.onset[0]).problems()
+            if why:
+                raise FieldError("size", self.size if lo != hi else lo, why[0])
         return self
 
     @property
@@ -227,8 +238,24 @@ class CampaignDefinition(_Strict):
                              "or give a .csv/.nc scenario file")
         return v
 
+    @field_validator("seed")
+    @classmethod
+    def _seed(cls, v: int) -> int:
+        rule = seed_rule(v)
+        if rule:
+            raise ValueError(rule)
+        return v
+
     @model_validator(mode="after")
     def _onsets(self) -> CampaignDefinition:
+        from tvcfdi.sim.scenarios import BUILT_IN as SCENARIOS
+
+        if self.scenario in SCENARIOS:   # a file's length is checked when it is read
+            length = _built_in_length(self.scenario)
+            if self.duration > length:
+                raise FieldError("duration", self.duration, f"is longer than the scenario "
+                                 f"{self.scenario!r} ({length:g} s): a scenario is not "
+                                 "extended")
         for k, f in enumerate(self.faults):
             if f.onset_range[1] >= self.duration:
                 raise FieldError(f"faults[{k}].onset", f.onset, f"must be inside the run "

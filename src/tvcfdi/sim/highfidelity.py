@@ -42,6 +42,7 @@ from tvcfdi.plant.parameters import PlantSwitches, pack_plant
 from tvcfdi.sim import closed_loop
 from tvcfdi.sim.faults import SENSOR_UNITS, SIM_SENSORS, FaultSpec, duplicate_faults, pack_faults
 from tvcfdi.sim.scenarios import Scenario
+from tvcfdi.sim.seeds import SEED_LIMIT, seed_rule
 from tvcfdi.sim.sensors import SensorOptions, pack_sensors, sensor_divisors
 from tvcfdi.tvc.params import ParameterSet
 
@@ -57,9 +58,6 @@ __all__ = ["MODEL_REVISION", "RECORD_MEMORY_FRACTION", "SEED_LIMIT", "Simulation
 #: ACC limits its voltage vector to the inverter's circle.
 MODEL_REVISION = "2026-12-17"
 
-#: Seeds are integers ``0 <= seed < SEED_LIMIT``: the closed loop seeds each run's random
-#: streams from ``(seed, run)`` as signed 64-bit integers (``tvcfdi.sim.kernels.rng_seed``).
-SEED_LIMIT = 2**63
 
 #: The records of one call (every run, every recorded tick, every variable) may take at most
 #: this fraction of the machine's physical memory (:func:`record_limit`); the rest is left to
@@ -111,22 +109,6 @@ class SimulationOptions:
     n_sub: int = 1
     decimation: int = 1
     load_at: str = "nozzle"
-
-
-def seed_rule(seed: object) -> str | None:
-    """Why ``seed`` is not a valid seed (None when it is): an integer in ``[0, 2**63)``.
-
-    Examples
-    --------
-    >>> seed_rule(5_000_000_000) is None, seed_rule(-1)[:30]
-    (True, 'must be an integer from 0 to 2')
-    """
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        return "must be an integer"
-    if not 0 <= int(seed) < SEED_LIMIT:
-        return (f"must be an integer from 0 to 2**63 - 1 = {SEED_LIMIT - 1} (the random "
-                f"streams are seeded from a signed 64-bit integer)")
-    return None
 
 
 def command_rate_rule(current_rate: float, command_rate: float) -> str | None:
