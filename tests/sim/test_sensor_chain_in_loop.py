@@ -124,3 +124,23 @@ def test_current_offset_reaches_the_current_measurements(params):
         assert abs(delta[0] - offset) <= step / 2 + 1e-12, name
     # the offset is not in the truth at the first tick
     assert shifted["true_i_q"].values[0, 0] == plain["true_i_q"].values[0, 0]
+
+
+def test_the_cli_sets_the_sensor_options(tmp_path, params):
+    import xarray as xr
+    from typer.testing import CliRunner
+
+    from tvcfdi.cli import app
+
+    out = tmp_path / "run.nc"
+    result = CliRunner().invoke(app, [
+        "simulate", "--scenario", "step", "--no-fdi", "--duration", str(DURATION), "--seed",
+        "4", "--decimation", "1", "--speed-from-angle", "--current-offset", "0.5", "--out",
+        str(out)])
+    assert result.exit_code == 0, result.output
+    api = _batch(params, [[]], SensorOptions(speed_from_angle=True, current_offset=0.5))
+    with xr.open_dataset(out) as ds:
+        for name in ("meas_omega_m", "meas_i_q", "meas_theta_m"):
+            np.testing.assert_array_equal(ds[name].values, api[name].values, err_msg=name)
+    bad = CliRunner().invoke(app, ["simulate", "--no-fdi", "--current-offset", "nan"])
+    assert bad.exit_code == 2 and "--current-offset" in bad.output

@@ -48,6 +48,12 @@ def simulate_cmd(
                         "repeatable.")] = None,
     duration: Annotated[float | None, typer.Option(
         help="Seconds to simulate.", show_default="the scenario's")] = None,
+    speed_from_angle: Annotated[bool, typer.Option(
+        "--speed-from-angle/--speed-sensor",
+        help="Measure omega_m as the resolver angle differentiated over the speed-loop "
+             "period, as many EMA drives do, instead of with a speed sensor.")] = False,
+    current_offset: Annotated[float, typer.Option(
+        help="Offset of the current sensors (i_q, i_d) [A].")] = 0.0,
     seed: Annotated[int, typer.Option(
         help="Seed of the sensor noise, 0 to 2**63 - 1 (stored in --out as its decimal text: "
              "netCDF-3 attributes hold 32-bit integers only).")] = 0,
@@ -86,6 +92,8 @@ def simulate_cmd(
     rule = seed_rule(seed)
     if rule:
         raise option_error("--seed", seed, rule)
+    if not math.isfinite(current_offset):
+        raise option_error("--current-offset", current_offset, "must be a finite current (A)")
     if thresholds not in ("data", "range"):
         raise option_error("--thresholds", thresholds, "must be 'data' or 'range'")
     if filters is not None and not fdi:
@@ -156,17 +164,21 @@ def simulate_cmd(
         what = ("calibrating its thresholds on a fault-free paper-reference run"
                 if thresholds == "data" else "setting its thresholds from the operating ranges")
         with console(stderr=True).status(f"designing the case-1 bank with back-EMF and {what}"):
-            bank = default_bank(p, thresholds=thresholds)
+            bank = default_bank(p, thresholds=thresholds, speed_from_angle=speed_from_angle)
     from tvcfdi.sim.highfidelity import SimulationOptions, simulate
+    from tvcfdi.sim.sensors import SensorOptions
+
+    sensors = SensorOptions(speed_from_angle=speed_from_angle, current_offset=current_offset)
 
     started = time.perf_counter()
     with console(stderr=True).status(f"simulating {length:g} s of the nonlinear closed loop "
                                      "(the first run on a machine compiles the kernels)"):
         ds = simulate(p, run_scenario, faults=faults, bank=bank, seed=seed, duration=length,
-                      options=SimulationOptions(decimation=decimation))
+                      options=SimulationOptions(decimation=decimation, sensors=sensors))
         if record is not None:
             full = simulate(p, run_scenario, faults=faults, bank=None, seed=seed,
-                            duration=length, options=SimulationOptions(decimation=1))
+                            duration=length,
+                            options=SimulationOptions(decimation=1, sensors=sensors))
     elapsed = time.perf_counter() - started
     out = console()
     fault_text = "; ".join(f.describe() for f in faults) or "none"

@@ -35,7 +35,7 @@ CALIBRATION_PERSISTENCE = 3
 def default_bank(params: ParameterSet, *, thresholds: str = "data",
                  margin: float = CALIBRATION_MARGIN,
                  persistence: int = CALIBRATION_PERSISTENCE,
-                 fraction: float = 0.05) -> Any:
+                 fraction: float = 0.05, speed_from_angle: bool = False) -> Any:
     """The case-1 bank with back-EMF for ``params`` and its decision logic.
 
     Parameters
@@ -48,6 +48,10 @@ def default_bank(params: ParameterSet, *, thresholds: str = "data",
         policy, ``fraction`` of each sensor's operating range
         (:func:`tvcfdi.tvc.range_decision`).
     margin, persistence, fraction : see above.
+    speed_from_angle : bool
+        Whether the calibration run measures the speed as the differentiated resolver angle
+        (:class:`tvcfdi.sim.sensors.SensorOptions`), as the runs it will monitor do: its
+        quantisation noise is what the speed residual's threshold must allow for.
 
     Returns
     -------
@@ -75,11 +79,16 @@ def default_bank(params: ParameterSet, *, thresholds: str = "data",
 
     # the kernel needs a decision block to run the bank; a provisional one records the residuals
     provisional = bank.with_decision(range_decision(bank, params, persistence=persistence))
+    from tvcfdi.sim.sensors import SensorOptions
+
+    sensors = SensorOptions(speed_from_angle=speed_from_angle)
     run = simulate(params, built_in("paper-reference"), bank=provisional,
-                   seed=CALIBRATION_SEED, options=SimulationOptions(decimation=1))
+                   seed=CALIBRATION_SEED, options=SimulationOptions(decimation=1,
+                                                                    sensors=sensors))
     R = np.stack([run[f"r_{n}"].values[0] for n in bank.residual_names], axis=-1)
     values = thresholds_from_data(R, margin=margin)
+    speed = ", speed from the resolver angle" if speed_from_angle else ""
     note = (f"{margin:g} x the peak |r| of a fault-free paper-reference run of "
-            f"{params.name} (seed {CALIBRATION_SEED})")
+            f"{params.name} (seed {CALIBRATION_SEED}{speed})")
     return bank.with_decision({"thresholds": values.tolist(), "persistence": persistence,
                                "policy": {"kind": "data", "margin": margin, "note": note}})
