@@ -73,6 +73,7 @@ def test_the_built_ins_load_and_round_trip_through_toml():
     ({"faults": [{"sensor": "y_a", "kind": "dropout", "size": [0.5, 1.5], "onset": 0.1}]},
      "faults[0].size", "in (0, 1]"),
     ({"duration": 2.0}, "duration", "longer than the scenario 'step'"),
+    ({"faults": [{"sensor": "y_a", "onset": 0.1}]}, "faults[0].size", "is required"),
 ])
 def test_a_bad_definition_is_one_paragraph_naming_field_and_rule(change, field, rule):
     with pytest.raises(InputError) as info:
@@ -140,3 +141,28 @@ def test_cli_list_show_and_a_bad_file(tmp_path):
     assert "field 'runs' = -1" in result.output
     missing = runner.invoke(app, ["campaign", "run", "nope", "--store", str(tmp_path / "s")])
     assert missing.exit_code == 2 and "neither a built-in campaign" in missing.output
+
+
+def test_a_stuck_fault_needs_no_size_and_odd_durations_run():
+    # a stuck-at fault holds its onset value: no size; a duration that is not a whole number
+    # of the scenario's 10 ms command periods still fits in the scenario's data
+    from tvcfdi.campaign.runner import prepare
+
+    d = parse_definition({**BASE, "duration": 0.405,
+                          "faults": [{"sensor": "y_a", "kind": "stuck", "onset": 0.1}]})
+    assert d.faults[0].size_range == (0.0, 0.0)
+    prep = prepare(d)
+    assert prep.scenario.duration >= 0.405
+
+
+def test_an_onset_past_the_last_tick_is_refused_before_any_run():
+    # 0.39999 s lies inside a 0.4 s run but after its last tick (0.39995 s at 20 kHz): the
+    # definition cannot know the rate, prepare (before the first chunk) does
+    from tvcfdi.campaign.runner import prepare
+
+    d = parse_definition({**BASE, "duration": 0.4,
+                          "faults": [{"sensor": "y_a", "size": 1e-3, "onset": [0.3, 0.39999]}]})
+    with pytest.raises(InputError) as info:
+        prepare(d)
+    text = str(info.value)
+    assert "field 'faults[0].onset'" in text and "last possible onset is 0.39995 s" in text

@@ -147,7 +147,7 @@ def test_a_store_of_another_model_revision_is_not_resumed(tmp_path, reference, m
     with pytest.raises(InputError) as info:
         runner.run_campaign(d, copy)
     text = str(info.value)
-    assert "another definition or input files" in text
+    assert "another revision of the simulator" in text and "cannot be resumed" in text
     assert "inputs.simulator" in text and "a-later-revision" in text
 
 

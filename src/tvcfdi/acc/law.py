@@ -222,8 +222,8 @@ def tick_column(S, G, b, stroke_ref, y_a, omega_m, i_q, i_d):
         S[S_INT_SPEED, b] = integral
     # the inverter's limit is a circle |(v_d, v_q)| <= G_VOLTAGE_LIMIT: the d axis (which holds
     # i_d = 0 against the cross-coupling) has priority and the q axis gets what is left, so the
-    # anti-windup of both sees the saturation the plant has (sqrt(V * V) == V exactly, so with
-    # v_d = 0 the q-axis bound is the limit itself)
+    # anti-windup of both sees the saturation the plant has (sqrt(V * V) == V exactly where
+    # V * V neither overflows nor underflows, so with v_d = 0 the q-axis bound is the limit)
     limit = G[G_VOLTAGE_LIMIT, b]
     v_d, int_d = _pi(0.0 - i_d, G[G_CURRENT_KP, b], G[G_CURRENT_KI, b], G[G_CURRENT_DT, b],
                      S[S_INT_D, b], limit, saturate)

@@ -33,7 +33,7 @@ from pydantic import (
     model_validator,
 )
 
-from tvcfdi.errors import FieldError, InputError, Problem, problems_from_validation
+from tvcfdi.errors import MISSING, FieldError, InputError, Problem, problems_from_validation
 from tvcfdi.sim.faults import FAULT_KINDS, SIM_SENSORS, FaultSpec
 from tvcfdi.sim.seeds import seed_rule
 
@@ -119,12 +119,20 @@ def _number(v: Any) -> bool:
 
 
 class Fault(_Strict):
-    """One fault per run: ``size`` and ``onset`` a number or ``[min, max]`` (uniform)."""
+    """One fault per run: ``size`` and ``onset`` a number or ``[min, max]`` (uniform); a
+    stuck-at fault (which holds the value measured at its onset) takes no size."""
 
     sensor: str
     kind: str = "bias"
-    size: list[float]
+    size: list[float] | None = None
     onset: list[float]
+
+    @model_validator(mode="before")
+    @classmethod
+    def _stuck_has_no_size(cls, data: Any) -> Any:
+        if isinstance(data, dict) and data.get("kind") == "stuck" and "size" not in data:
+            return {**data, "size": 0.0}
+        return data
 
     @field_validator("size", "onset", mode="before")
     @classmethod
@@ -137,6 +145,9 @@ class Fault(_Strict):
 
     @model_validator(mode="after")
     def _rules(self) -> Fault:
+        if self.size is None:
+            raise FieldError("size", MISSING, "is required (a number or [min, max]); only a "
+                             "stuck-at fault takes none")
         if self.sensor not in SIM_SENSORS:
             raise FieldError("sensor", self.sensor, f"unknown sensor; choose from "
                              f"{', '.join(SIM_SENSORS)}")
@@ -163,6 +174,7 @@ class Fault(_Strict):
 
     @property
     def size_range(self) -> tuple[float, float]:
+        assert self.size is not None  # _rules refuses a missing size
         return _range_of(self.size)
 
     @property

@@ -64,6 +64,21 @@ def _scenario(definition: CampaignDefinition) -> Any:
     return s.truncated(definition.duration)
 
 
+def _check_onset_ticks(definition: CampaignDefinition, dt: float) -> None:
+    """Every onset a fault can draw acts on a tick the run samples (the simulator's rule,
+    :meth:`tvcfdi.sim.faults.FaultSpec.problems`), checked before any run: the definition
+    alone cannot, it does not know the current-loop rate."""
+    from tvcfdi.sim.faults import FaultSpec
+
+    for k, f in enumerate(definition.faults):
+        for onset in f.onset_range:
+            why = FaultSpec(f.sensor, f.kind, f.size_range[1], onset).problems(
+                definition.duration, dt)
+            if why:
+                raise InputError(definition.name, [Problem(f"faults[{k}].onset", f.onset,
+                                                           why[0])], what="campaign file")
+
+
 def _thresholds_from_store(path: str, margin: float) -> np.ndarray:
     from tvcfdi.runtime.thresholds import thresholds_from_data
 
@@ -116,6 +131,7 @@ def prepare(definition: CampaignDefinition) -> Prepared:
     """Load the parameters and scenario, build the bank and set its thresholds."""
     p = _nominal(definition)
     scenario = _scenario(definition)
+    _check_onset_ticks(definition, 1.0 / p.controller.current_rate)
     b, th = definition.bank, definition.thresholds
     if b.file is not None:
         from tvcfdi.tvc.filterfile import load_bank

@@ -84,6 +84,10 @@ def open_store(path: str | os.PathLike[str], definition: dict[str, Any],
             tmp.write_text(json.dumps(data, indent=2))
             os.replace(tmp, meta)
             diff = []
+        if diff and any(d.startswith("inputs.simulator") for d in diff):
+            raise _error(root, "was written by another revision of the simulator ("
+                         + "; ".join(diff) + "): its runs would not match this one's, so "
+                         "it cannot be resumed; give a new --store")
         if diff:
             raise _error(root, "holds a campaign with another definition or input files ("
                          + "; ".join(diff) + "); give a new --store, or rerun the stored "

@@ -213,7 +213,8 @@ def apply_faults(sensor: int, value: float, tick: int, dt: float, faults: np.nda
     """The measured ``value`` of ``sensor`` at ``tick`` after the faults that act on it.
 
     ``memory[j]`` keeps fault ``j``'s stuck value (NaN until its onset), ``streams[j]`` its
-    random state (uint64, :func:`fault_stream`).
+    random state (uint64, :func:`fault_stream`: an int64 array would compile a version whose
+    shifts extend the sign, and its draws would not be SplitMix64's).
     """
     table = faults.reshape((1, faults.shape[0], faults.shape[1]))
     return faults_scalar(sensor, value, tick, dt, table, 0, n_faults,

@@ -101,8 +101,9 @@ class Scenario:
         return np.column_stack([self.beta_cmd, self.a_x, self.a_z, self.theta_ddot, load])
 
     def truncated(self, duration: float) -> Scenario:
-        """The first ``duration`` seconds (a whole number of command periods)."""
-        n = max(1, min(self.n_samples, int(round(duration * self.rate))))
+        """The command periods that the first ``duration`` seconds reach into (a run of
+        ``duration`` fits in the result; at most the whole scenario)."""
+        n = max(1, min(self.n_samples, math.ceil(duration * self.rate - 1e-9)))
         cut = {k: getattr(self, k)[:n] for k in ("beta_cmd", "a_x", "a_z", "theta_ddot")}
         return Scenario(self.name, load=None if self.load is None else self.load[:n],
                         description=self.description, rate=self.rate, **cut)
