@@ -573,3 +573,40 @@ def test_case3_strong_isolation_on_the_former_defect_set():
 
     row = analyze_case(parse_params(_edited(_raw(), **DEFECT_SET)), "case3")
     assert row.per_fault["omega_m"]["strongly_isolable"] and row.identity_orders == [3, 3, 1]
+
+
+# --- the current loop's stability ---------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["callisto_class", "vega_p80_class"])
+def test_current_loop_margin_estimate_matches_the_python_control_analysis(name):
+    # the closed form (technical optimum, 1.5 samples of dead time, the sensor lag) against
+    # the discrete margins of the linearised cascade with the delay and the lags, at the
+    # crossover near the current bandwidth (without back-EMF, which adds a low-frequency one)
+    from tvcfdi.acc.linearised import analyse_cascade
+
+    p = load_params(name)
+    current = analyse_cascade(p, computation_delay=True, sensor_lags=True).loops[0]
+    assert current.name == "current"
+    assert current.crossover == pytest.approx(p.controller.current_bandwidth, rel=0.05)
+    assert pl.current_loop_phase_margin(p) == pytest.approx(current.phase_margin, abs=1.5)
+
+
+def test_a_current_loop_sampled_too_slowly_is_refused_and_really_unstable():
+    from tvcfdi.acc.linearised import analyse_cascade
+
+    slow = {"controller__current_rate": 4000.0, "controller__speed_rate": 2000.0,
+            "controller__position_rate": 1000.0}
+    err = _refusal(_edited(_raw(), **slow))
+    assert _fields(err) == ["controller.current_bandwidth"]
+    assert "would be unstable" in str(err) and "4000 Hz" in str(err)
+    # the refused set's loop is unstable (pole radius > 1); one at 8 kHz passes, and is stable
+    p = load_params()
+    unchecked = p.model_copy(update={"controller": p.controller.model_copy(update={
+        "current_rate": 4000.0, "speed_rate": 2000.0, "position_rate": 1000.0})})
+    assert analyse_cascade(unchecked, back_emf=True, computation_delay=True,
+                           sensor_lags=True).pole_radius > 1.0
+    ok = parse_params(_edited(_raw(), **{**slow, "controller__current_rate": 8000.0}))
+    assert 0.0 < pl.current_loop_phase_margin(ok) < 30.0
+    assert analyse_cascade(ok, back_emf=True, computation_delay=True,
+                           sensor_lags=True).pole_radius < 1.0

@@ -15,6 +15,11 @@ and the reason.
   integer multiple"). The ACC's multi-rate scheduler runs the speed loop every n-th current-loop
   tick and the position loop every m-th speed-loop tick; a position loop faster than the speed
   loop, or 1.33 speed samples per position sample, has no such schedule.
+* **Current-loop stability**: the phase margin of the current loop as tuned
+  (:func:`current_loop_phase_margin`: ``w_c / s`` behind 1.5 samples of dead time and the
+  current sensor's lag) must be positive, which needs ``current_rate`` above about 6 times
+  ``current_bandwidth``. Below it the ACC oscillates (a set with a 2 kHz current loop of 1 kHz
+  bandwidth ran at +-120 A against its 15 A limit, and the command went unfollowed).
 
 The rules, in the order they are checked. docs/parameters.md §14 gives the measurements behind
 them.
@@ -125,6 +130,9 @@ COMPLIANCE_DAMPING_MIN = 1.0e-4
 COMPLIANCE_DAMPING_MAX = 1.0
 #: Largest ratio of the fastest to the slowest mode of the linear model.
 MODE_SPREAD_MAX = 1.0e4
+#: The current loop's dead time in current-loop samples: the one-sample computation delay of
+#: the ACC plus the half sample of the zero-order hold.
+CURRENT_LOOP_DEAD_SAMPLES = 1.5
 
 _EPS = 2.220446049250313e-16
 
@@ -425,6 +433,30 @@ def rate_problems(params: ParameterSet) -> list[Problem]:
     return problems
 
 
+def current_loop_phase_margin(params: ParameterSet) -> float:
+    """The current loop's phase margin [deg] as :func:`tvcfdi.acc.tune_cascade` tunes it.
+
+    The PI's zero cancels the electrical pole (``k_i / k_p = R_m / L_m``), so the open loop is
+    ``w_c / s`` with ``w_c = 2 pi controller.current_bandwidth``, behind a dead time of
+    :data:`CURRENT_LOOP_DEAD_SAMPLES` current-loop samples and the current sensor's first-order
+    lag: ``90 - 360 f_c 1.5 / f_s - atan(f_c / f_sensor)`` degrees at the crossover near
+    ``f_c``, the one the sample rate limits. It neglects the back-EMF (which adds a second,
+    low-frequency crossover near the gimbal mode, docs/acc.md); the python-control analysis of
+    the linearised cascade without it gives 52.2 deg for callisto_class and 52.5 for
+    vega_p80_class at that crossover, this 51.7 for both.
+
+    Examples
+    --------
+    >>> from tvcfdi.tvc import load_params
+    >>> round(current_loop_phase_margin(load_params()), 1)
+    51.7
+    """
+    c = params.controller
+    f_c = c.current_bandwidth
+    dead = 360.0 * f_c * CURRENT_LOOP_DEAD_SAMPLES / c.current_rate
+    return 90.0 - dead - math.degrees(math.atan(f_c / params.sensors.i_q.bandwidth))
+
+
 def plausibility_problems(params: ParameterSet) -> list[Problem]:
     """Every broken plausibility or conditioning rule of ``params`` (see the module docstring).
 
@@ -520,6 +552,17 @@ def plausibility_problems(params: ParameterSet) -> list[Problem]:
                 "like 4 zeta_s^2")))
 
     problems.extend(rate_problems(params))
+    margin = current_loop_phase_margin(params)
+    if not margin > 0.0:
+        ctl = params.controller
+        problems.append(Problem("controller.current_bandwidth", ctl.current_bandwidth, (
+            f"the current loop tuned for it would be unstable: its phase margin 90 - 360 "
+            f"f_c {CURRENT_LOOP_DEAD_SAMPLES:g} / f_s - atan(f_c / f_sensor) = {margin:.3g} deg "
+            f"(controller.current_rate f_s = {ctl.current_rate:g} Hz, sensors.i_q.bandwidth "
+            f"= {params.sensors.i_q.bandwidth:g} Hz; the ACC's one-sample computation delay "
+            "and the hold are 1.5 samples of dead time) is not positive; the current loop "
+            f"needs a rate well above {6 * ctl.current_bandwidth:g} Hz (6 f_c), typically "
+            "10-20 times its bandwidth")))
     if problems:  # the rules above name the cause more precisely than the spread would
         return problems
     spread = mode_spread(params)
