@@ -43,7 +43,7 @@ def test_the_built_ins_load_and_round_trip_through_toml():
     ({"faults": [{"sensor": "y_a", "size": [2.0, 1.0], "onset": 0.1}]}, "faults[0].size",
      "min must not exceed max"),
     ({"faults": [{"sensor": "y_a", "size": 1e-3, "onset": 0.6}]}, "faults[0].onset",
-     "must be inside the run"),
+     "is not inside the run (duration 0.5 s)"),
     ({"faults": [{"sensor": "nose", "size": 1e-3, "onset": 0.1}]}, "faults[0].sensor",
      "unknown sensor"),
     ({"faults": [{"sensor": "y_a", "kind": "wobble", "size": 1e-3, "onset": 0.1}]},

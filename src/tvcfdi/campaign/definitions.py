@@ -172,6 +172,17 @@ class Fault(_Strict):
                 raise FieldError("size", self.size if lo != hi else lo, why[0])
         return self
 
+    def onset_problem(self, duration: float, dt: float | None = None) -> str | None:
+        """Why an onset this fault can draw is not one a run of ``duration`` s acts on (None
+        when both ends are), by the simulator's rule (:meth:`FaultSpec.problems`; with the
+        current-loop sample time ``dt``, tick by tick)."""
+        for onset in self.onset_range:
+            why = FaultSpec(self.sensor, self.kind, self.size_range[1], onset).problems(
+                duration, dt)
+            if why:
+                return why[0]
+        return None
+
     @property
     def size_range(self) -> tuple[float, float]:
         assert self.size is not None  # _rules refuses a missing size
@@ -269,9 +280,9 @@ class CampaignDefinition(_Strict):
                                  f"{self.scenario!r} ({length:g} s): a scenario is not "
                                  "extended")
         for k, f in enumerate(self.faults):
-            if f.onset_range[1] >= self.duration:
-                raise FieldError(f"faults[{k}].onset", f.onset, f"must be inside the run "
-                                 f"(duration {self.duration:g} s)")
+            rule = f.onset_problem(self.duration)
+            if rule:
+                raise FieldError(f"faults[{k}].onset", f.onset, rule)
         if self.thresholds.policy == "file" and self.bank.file is None:
             raise FieldError("thresholds.policy", "file", "needs bank.file (a designed case "
                              "has no decision block)")

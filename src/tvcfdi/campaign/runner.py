@@ -68,15 +68,11 @@ def _check_onset_ticks(definition: CampaignDefinition, dt: float) -> None:
     """Every onset a fault can draw acts on a tick the run samples (the simulator's rule,
     :meth:`tvcfdi.sim.faults.FaultSpec.problems`), checked before any run: the definition
     alone cannot, it does not know the current-loop rate."""
-    from tvcfdi.sim.faults import FaultSpec
-
     for k, f in enumerate(definition.faults):
-        for onset in f.onset_range:
-            why = FaultSpec(f.sensor, f.kind, f.size_range[1], onset).problems(
-                definition.duration, dt)
-            if why:
-                raise InputError(definition.name, [Problem(f"faults[{k}].onset", f.onset,
-                                                           why[0])], what="campaign file")
+        rule = f.onset_problem(definition.duration, dt)
+        if rule:
+            raise InputError(definition.name, [Problem(f"faults[{k}].onset", f.onset, rule)],
+                             what="campaign file")
 
 
 def _thresholds_from_store(path: str, margin: float) -> np.ndarray:

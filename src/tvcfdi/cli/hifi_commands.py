@@ -78,12 +78,8 @@ def simulate_cmd(
     memory, each fault's onset must fall on a tick the run samples, and no two outputs may be
     one file."""
     from tvcfdi.sim.faults import duplicate_faults, parse_fault
-    from tvcfdi.sim.highfidelity import (
-        command_rate_rule,
-        record_rule,
-        scenario_length_rule,
-        seed_rule,
-    )
+    from tvcfdi.sim.highfidelity import command_rate_rule, record_rule, scenario_length_rule
+    from tvcfdi.sim.seeds import seed_rule
 
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         raise option_error("--duration", duration, "must be a positive number of seconds")
